@@ -25,7 +25,7 @@ __all__ = ["PhaseEstimator", "PhaseSample", "EstimatorCounters", "stamp_to_secon
 TWO_PI = 2.0 * math.pi
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class PhaseSample:
     """The estimate at one sample (the payload of /gait/phase)."""
 
@@ -113,32 +113,30 @@ class PhaseEstimator:
         if self._t is not None and t <= self._t:
             raise ValueError(f"update: t = {t!r} is not after the previous sample t = {self._t!r}")
         first = self._t is None
+        osc = self.osc
         if first:
-            self.osc.reset(theta0=theta_rad)
-        else:
+            osc.reset(theta0=theta_rad)
+        elif self._events:
             self._apply_events(t)
-        self.osc.step(theta_rad, self.dt)
+        osc.step(theta_rad, self.dt)
         if first:
             self._apply_events(t)
-        self.comp.step()
-        f2 = self.osc.error * self.osc.error
-        self._f2 = f2 if first else self._f2 + (f2 - self._f2) * min(1.0, self.dt / self.period)
+        comp = self.comp
+        if comp.pending != 0.0:
+            comp.step()
+        err = osc.error
+        f2 = err * err
+        period = TWO_PI / osc.omega
+        self._f2 = f2 if first else self._f2 + (f2 - self._f2) * min(1.0, self.dt / period)
         self._t = t
-        self._big_phi = self.osc.phase + self.comp.offset
-        period = self.period
-        self.conv.sample(t, period, self.osc.amplitude >= self.cfg.amplitude_floor_rad)
-        new = self.seg.update(t, self._big_phi, self.conv.converged)
-        phi = self._big_phi % TWO_PI
+        big_phi = self._big_phi = osc.phase + comp.offset
+        self.conv.sample(t, period, osc.amplitude >= self.cfg.amplitude_floor_rad)
+        seg = self.seg
+        new = seg.update(t, big_phi, self.conv.converged)
+        phi = big_phi % TWO_PI
         if phi >= TWO_PI:  # x % 2*pi rounds to 2*pi for a tiny negative x
             phi = 0.0
-        sample = PhaseSample(
-            phi=phi,
-            omega=self.osc.omega,
-            stride_index=self.seg.index,
-            new_stride=new,
-            last_stride_valid=self.seg.last_valid,
-            converged=self.conv.converged,
-        )
+        sample = PhaseSample(phi, osc.omega, seg.index, new, seg.last_valid, self.conv.converged)
         self.last_sample = sample
         return sample
 

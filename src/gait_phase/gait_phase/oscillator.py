@@ -28,7 +28,12 @@ TWO_PI = 2.0 * math.pi
 
 
 class AdaptiveOscillatorPool:
-    """State and one-step integration of the oscillator pool (inputs in rad, time in s)."""
+    """State and one-step integration of the oscillator pool (inputs in rad, time in s).
+
+    The state is kept in plain Python floats: with a handful of harmonics, numpy's per-call
+    overhead costs more than the arithmetic (this step runs once per sample, 100–1000 Hz, in the
+    node and in every subject of a study). ``phi`` and ``alpha`` read and write as numpy arrays.
+    """
 
     def __init__(self, harmonics: int, nu_phi: float, nu_omega: float, eta: float,
                  omega0: float, omega_min: float, omega_max: float, amplitude_floor: float) -> None:
@@ -44,43 +49,65 @@ class AdaptiveOscillatorPool:
         self.omega_min = omega_min
         self.omega_max = omega_max
         self.amplitude_floor = amplitude_floor
-        self._i = np.arange(1, harmonics + 1, dtype=float)
+        self._i = [float(i) for i in range(1, harmonics + 1)]
         self.reset()
 
     def reset(self, theta0: float = 0.0) -> None:
         """Cold start: all phases 0, frequency omega0, no learned shape, offset theta0."""
         self.phase = 0.0  #: unwrapped phase of the fundamental (rad); grows without bound
-        self.phi = np.zeros(self.n)  #: phases of the harmonics, wrapped to [0, 2*pi) (index 0 = phi_1, unwrapped in `phase`)
+        self._phi = [0.0] * self.n  # phases of the harmonics, wrapped to [0, 2*pi)
         self.omega = self.omega0
-        self.alpha = np.zeros(self.n)
+        self._alpha = [0.0] * self.n
         self.alpha0 = theta0
         self.error = 0.0  #: F of the last step (rad)
 
     @property
+    def phi(self) -> np.ndarray:
+        """Phases of the harmonics, wrapped to [0, 2*pi) (index 0 = phi_1, unwrapped in `phase`)."""
+        return np.array(self._phi)
+
+    @phi.setter
+    def phi(self, value) -> None:
+        self._phi = [float(x) for x in np.broadcast_to(np.asarray(value, dtype=float), (self.n,))]
+
+    @property
+    def alpha(self) -> np.ndarray:
+        """Amplitudes of the harmonics (rad), never negative."""
+        return np.array(self._alpha)
+
+    @alpha.setter
+    def alpha(self, value) -> None:
+        self._alpha = [float(x) for x in np.broadcast_to(np.asarray(value, dtype=float), (self.n,))]
+
+    @property
     def amplitude(self) -> float:
         """Summed amplitude of the oscillators, sum_i alpha_i (rad)."""
-        return float(np.sum(self.alpha))
+        return sum(self._alpha)
 
     def predict(self) -> float:
         """theta_hat for the current state (rad)."""
-        return float(self.alpha0 + np.dot(self.alpha, np.sin(self.phi)))
+        return self.alpha0 + sum(a * math.sin(p) for a, p in zip(self._alpha, self._phi))
 
     def step(self, theta: float, dt: float) -> float:
         """Advance one forward-Euler step of length dt with input theta (rad); returns the phase advance of phi_1."""
-        sin_phi = np.sin(self.phi)
-        cos_phi = np.cos(self.phi)
-        f = theta - (self.alpha0 + float(np.dot(self.alpha, sin_phi)))
-        scale = max(float(np.sum(self.alpha)), self.amplitude_floor)
+        phis = self._phi
+        alphas = self._alpha
+        sin_phi = [math.sin(p) for p in phis]
+        cos_phi = [math.cos(p) for p in phis]
+        f = theta - (self.alpha0 + sum([a * s for a, s in zip(alphas, sin_phi)]))
+        scale = max(sum(alphas), self.amplitude_floor)
         g = f / scale
-        dphi = (self._i * self.omega + self.nu_phi * g * cos_phi) * dt
-        domega = self.nu_omega * g * float(cos_phi[0]) * dt
-        self.alpha = self.alpha + self.eta * f * sin_phi * dt
+        omega = self.omega
+        kphi = self.nu_phi * g
+        dphi = [(i * omega + kphi * c) * dt for i, c in zip(self._i, cos_phi)]
+        domega = self.nu_omega * g * cos_phi[0] * dt
+        ef = self.eta * f * dt
         # Amplitudes stay non-negative: a negative alpha_i is the same model with phi_i + pi,
         # and would flip the sign of the phase coupling.
-        np.maximum(self.alpha, 0.0, out=self.alpha)
-        self.alpha0 += self.eta * f * dt
-        self.phi = np.mod(self.phi + dphi, TWO_PI)
-        self.phase += float(dphi[0])
-        self.omega = min(max(self.omega + domega, self.omega_min), self.omega_max)
+        self._alpha = [max(a + ef * s, 0.0) for a, s in zip(alphas, sin_phi)]
+        self.alpha0 += ef
+        self._phi = [(p + d) % TWO_PI for p, d in zip(phis, dphi)]
+        self.phase += dphi[0]
+        self.omega = min(max(omega + domega, self.omega_min), self.omega_max)
         self.error = f
-        return float(dphi[0])
+        return dphi[0]

@@ -48,7 +48,8 @@ def phase_distance(phi: np.ndarray, centers: np.ndarray, distance: str = "plain"
     "plain" is the difference on [0, 2π] as (5) writes it (NOTES 4, default);
     "circular" wraps it into [−π, π) so that the kernels are periodic.
     """
-    d = np.asarray(phi, dtype=float)[..., None] - np.asarray(centers, dtype=float)
+    centers = centers if type(centers) is np.ndarray else np.asarray(centers, dtype=float)
+    d = (phi if type(phi) is float else np.asarray(phi, dtype=float)[..., None]) - centers
     if distance == "plain":
         return d
     if distance == "circular":
@@ -59,7 +60,7 @@ def phase_distance(phi: np.ndarray, centers: np.ndarray, distance: str = "plain"
 def kernels(phi: np.ndarray | float, centers: np.ndarray, mu: float, distance: str = "plain") -> np.ndarray:
     """Ψ(φ): ψ_i(φ) = exp(−½ μ (φ − φ_i)²), eq. (5); shape phi.shape + (P,)."""
     d = phase_distance(phi, centers, distance)
-    return np.exp(-0.5 * float(mu) * d * d)
+    return np.exp((-0.5 * float(mu)) * (d * d))
 
 
 def landscape(phi: np.ndarray | float, w: np.ndarray, centers: np.ndarray, mu: float, *, distance: str = "plain") -> np.ndarray:
@@ -76,25 +77,47 @@ def landscape(phi: np.ndarray | float, w: np.ndarray, centers: np.ndarray, mu: f
     return np.sum(psi * w, axis=-1) / np.sum(psi, axis=-1)
 
 
-def deadband(error_deg: np.ndarray | float, deadband_deg: float) -> np.ndarray:
-    """Δθ of (3) from the raw error Δθ̃ = θ_d − θ_m of (2): zero inside ±θ_db, shifted outside."""
+class _ScalarOps:
+    """The few numpy functions (1)-(3) use, for Python floats: the per-sample path calls the
+    same formula with plain floats, where each numpy call would cost about a microsecond."""
+
+    @staticmethod
+    def sign(x: float) -> float:
+        return (x > 0.0) - (x < 0.0)
+
+    maximum = staticmethod(max)
+    abs = staticmethod(abs)
+    expm1 = staticmethod(math.expm1)
+
+
+def _ops(x: object, y: object = 0.0):
+    return _ScalarOps if type(x) is float and type(y) is float else np
+
+
+def deadband(error_deg: np.ndarray | float, deadband_deg: float) -> np.ndarray | float:
+    """Δθ of (3) from the raw error Δθ̃ = θ_d − θ_m of (2): zero inside ±θ_db, shifted outside.
+
+    A Python float in gives a float out (the per-sample path); anything else an array."""
     if not deadband_deg >= 0.0:
         raise ValueError(f"deadband_deg = {deadband_deg!r}: expected a number >= 0")
-    e = np.asarray(error_deg, dtype=float)
-    return np.sign(e) * np.maximum(np.abs(e) - float(deadband_deg), 0.0)
+    xp = _ops(error_deg)
+    e = error_deg if xp is _ScalarOps else np.asarray(error_deg, dtype=float)
+    return xp.sign(e) * xp.maximum(xp.abs(e) - float(deadband_deg), 0.0)
 
 
-def impedance_torque(error_deg: np.ndarray | float, g: np.ndarray | float, tau_max: float, deadband_deg: float) -> np.ndarray:
+def impedance_torque(error_deg: np.ndarray | float, g: np.ndarray | float, tau_max: float, deadband_deg: float) -> np.ndarray | float:
     """τ = sign(Δθ)·τ_max·(1 − exp(−(Δθ·g)²)), eq. (1), with Δθ the dead-banded (3) raw error (2).
 
     ``error_deg`` is θ_d − θ_m in degrees, ``g`` in 1/deg, τ in N·m (the unit of
-    ``tau_max``); positive τ pushes toward dorsiflexion when θ_d > θ_m.
+    ``tau_max``); positive τ pushes toward dorsiflexion when θ_d > θ_m. Python floats in give a
+    float out; arrays broadcast.
     """
     if not tau_max >= 0.0:
         raise ValueError(f"tau_max = {tau_max!r}: expected a torque >= 0 N*m")
+    xp = _ops(error_deg, g)
     dtheta = deadband(error_deg, deadband_deg)
-    x = dtheta * np.asarray(g, dtype=float)
-    return np.sign(dtheta) * float(tau_max) * -np.expm1(-(x * x))
+    x = dtheta * (g if xp is _ScalarOps else np.asarray(g, dtype=float))
+    return xp.sign(dtheta) * float(tau_max) * -xp.expm1(-(x * x))
 
 
 def segment_of(phi: float, N: int) -> int:
@@ -115,7 +138,7 @@ def applied_gain(
     matter, its size is capped for safety). Scalar, a few µs.
     """
     psi = kernels(float(phi), centers, mu, distance)
-    g = float(np.dot(psi, W_j) / psi.sum())
+    g = float(psi @ W_j) / float(psi.sum())
     if g_max is not None:
         g = min(max(g, -g_max), g_max)
     return g

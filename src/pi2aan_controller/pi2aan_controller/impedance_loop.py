@@ -24,7 +24,7 @@ from .target import Target
 __all__ = ["ImpedanceLoop", "TorqueSample"]
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class TorqueSample:
     tau_nm: float        # torque command
     g: float             # impedance coefficient applied at this phase (1/deg)
