@@ -267,3 +267,61 @@ def test_load_session_reads_joint_states_of_changing_layouts(tmp_path):
     data = load_session(tmp_path / "mixed")
     assert np.allclose(data.t, [e[0] for e in expect]) and list(data.theta) == [e[1] for e in expect]
     assert data.dropped == {"/orthosis/joint_states": 10}  # the messages without an ankle
+
+
+# ---- block writes (the in-process study's joint states) -----------------------------------------
+def test_joint_state_payloads_are_byte_identical_to_rosbags_serialisation():
+    from rosbags.typesys.stores.ros2_jazzy import (
+        builtin_interfaces__msg__Time as Time,
+        sensor_msgs__msg__JointState as JointState,
+        std_msgs__msg__Header as Header,
+    )
+
+    from training_session.cdr import joint_state_payloads
+
+    ns = np.array([0, 10_000_000, 1_999_999_999, 4_260_000_000_000], dtype=np.int64)
+    pos, vel, eff = np.array([0.1, -0.2, 0.0, 1e-9]), np.array([1.0, 2.0, -3.0, 0.5]), np.array([0.0, -1.5, 2.25, 9.0])
+    rows = joint_state_payloads(ns, pos, vel, eff)
+    for i in range(ns.size):
+        msg = JointState(header=Header(stamp=Time(sec=int(ns[i] // 10**9), nanosec=int(ns[i] % 10**9)), frame_id=""),
+                         name=["ankle"], position=pos[i:i + 1], velocity=vel[i:i + 1], effort=eff[i:i + 1])
+        assert rows[i].tobytes() == bytes(typestore().serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+    with pytest.raises(ValueError, match="equal 1-D arrays"):
+        joint_state_payloads(ns, pos[:2], vel, eff)
+
+
+@settings(max_examples=15, deadline=None)
+@given(n=st.integers(1, 900), chunk=st.sampled_from([300, 4096, 256 * 1024]), split=st.sampled_from([0.7, 3.0]))
+def test_write_block_reads_back_as_the_same_messages_in_order(tmp_path_factory, n, chunk, split):
+    """write_block = n write() calls: same messages and stamps, files rolled at split_seconds,
+    interleaved with ordinary writes in stamp order."""
+    from training_session.cdr import joint_state_payloads
+
+    path = tmp_path_factory.mktemp("blk") / "bag"
+    ns = (np.arange(n, dtype=np.int64) * 10_000_000) + 5
+    rows = joint_state_payloads(ns, np.arange(n) * 1e-3, np.zeros(n), np.ones(n))
+    half = n // 2
+    with BagWriter(path, split_seconds=split, chunk_bytes=chunk, fsync=False) as w:
+        w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", ns[:half], rows[:half])
+        w.write("/impedance/gain", "std_msgs/msg/Float64", int(ns[half]), _float64(1.0))
+        w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", ns[half:], rows[half:])
+    with open_bag(path) as r:
+        got = list(r.raw())
+        assert r.message_counts["/orthosis/joint_states"] == n
+    js = [(t, bytes(d)) for topic, _, t, d in got if topic == "/orthosis/joint_states"]
+    assert js == [(int(ns[i]), rows[i].tobytes()) for i in range(n)]
+    stamps = [t for _, _, t, _ in got]
+    assert stamps == sorted(stamps)
+    files, first = 1, stamps[0]
+    for t in stamps:  # the writer's rule: a new file once a stamp is split_seconds past the file's first
+        if t - first >= int(split * 1e9):
+            files, first = files + 1, t
+    assert len(list(path.glob("*.mcap"))) == files
+
+
+def test_write_block_refuses_mismatched_rows(tmp_path):
+    with BagWriter(tmp_path / "bag", fsync=False) as w:
+        with pytest.raises(BagError, match="one payload row per stamp"):
+            w.write_block("/x", "std_msgs/msg/Float64", np.array([1, 2]), np.zeros((3, 12), dtype=np.uint8))
+        with pytest.raises(BagError, match="non-decreasing"):
+            w.write_block("/x", "std_msgs/msg/Float64", np.array([2, 1]), np.zeros((2, 12), dtype=np.uint8))

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
 
 import yaml
+from mcap.records import MessageIndex
 
 __all__ = [
     "BagError",
@@ -219,6 +220,85 @@ class BagWriter:
         st["end"] = stamp_ns if st["end"] is None else max(st["end"], stamp_ns)
         st["count"] += 1
         self.message_count += 1
+
+    def write_block(self, topic: str, msgtype: str, stamps_ns: "np.ndarray", payloads: "np.ndarray") -> None:
+        """Record n serialised messages of one size at once: ``payloads`` is an (n, L) uint8 array.
+
+        The same records as n :meth:`write` calls (files still roll every ``split_seconds``,
+        chunks still close at ``chunk_bytes``), built with numpy instead of one Python call per
+        message: the in-process study writes its 100 Hz joint states this way. ``stamps_ns``
+        must be non-decreasing.
+        """
+        import numpy as np
+
+        stamps = np.asarray(stamps_ns, dtype=np.int64)
+        data = np.ascontiguousarray(payloads, dtype=np.uint8)
+        if data.ndim != 2 or data.shape[0] != stamps.shape[0]:
+            raise BagError(f"{self.path}: write_block: expected one payload row per stamp, got {data.shape} for {stamps.shape}")
+        if stamps.size and np.any(np.diff(stamps) < 0):
+            raise BagError(f"{self.path}: write_block: stamps must be non-decreasing")
+        if self._closed:
+            raise BagError(f"{self.path}: bag is closed")
+        if topic not in self._topics:
+            self.add_topic(topic, msgtype)
+        rec = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("log", "<u8"),
+                        ("pub", "<u8"), ("data", "u1", (data.shape[1],))])
+        i = 0
+        n = stamps.size
+        while i < n:
+            first = int(stamps[i])
+            if self._mcap is not None and first - self._file_first_ns >= self.split_ns:
+                self._close_file()
+            if self._mcap is None:
+                self._open_file(first)
+            cid = self._file_channels.get(topic)
+            if cid is None:
+                cid = self._register(topic)
+            builder = self._mcap._Writer__chunk_builder  # mcap 1.6 (pinned): the open chunk
+            room = max(1, (self.chunk_bytes - builder.count) // rec.itemsize + 1)
+            j = min(n, i + room, int(np.searchsorted(stamps, self._file_first_ns + self.split_ns, side="left")))
+            j = max(j, i + 1)
+            part = np.empty(j - i, dtype=rec)
+            part["op"] = 0x05
+            part["len"] = rec.itemsize - 9
+            part["ch"] = cid
+            part["seq"] = 0
+            part["log"] = stamps[i:j]
+            part["pub"] = stamps[i:j]
+            part["data"] = data[i:j]
+            self._append_records(builder, cid, part)
+            self._file_counts[topic] = self._file_counts.get(topic, 0) + (j - i)
+            st = self._file_stats
+            lo, hi = int(stamps[i]), int(stamps[j - 1])
+            st["start"] = lo if st["start"] is None else min(st["start"], lo)
+            st["end"] = hi if st["end"] is None else max(st["end"], hi)
+            st["count"] += j - i
+            self.message_count += j - i
+            i = j
+
+    def _append_records(self, builder: Any, cid: int, part: "np.ndarray") -> None:
+        """Append pre-built message records to the open chunk and its message index; the same
+        bookkeeping as mcap's ``Writer.add_message`` (statistics, chunk times, index entries)."""
+        import numpy as np
+
+        w = self._mcap
+        stats = w._Writer__statistics
+        lo, hi = int(part["log"][0]), int(part["log"][-1])
+        m = part.shape[0]
+        stats.message_start_time = lo if stats.message_count == 0 else min(lo, stats.message_start_time)
+        stats.message_end_time = max(hi, stats.message_end_time)
+        stats.channel_message_counts[cid] += m
+        stats.message_count += m
+        builder.message_start_time = lo if builder.num_messages == 0 else min(builder.message_start_time, lo)
+        builder.message_end_time = max(builder.message_end_time, hi)
+        index = builder.message_indices.get(cid)
+        if index is None:
+            index = builder.message_indices[cid] = MessageIndex(channel_id=cid, records=[])
+        offsets = builder.count + np.arange(m, dtype=np.int64) * part.dtype.itemsize
+        index.records.extend(zip(part["log"].tolist(), offsets.tolist()))
+        builder.num_messages += m
+        builder.record_writer.write(part.tobytes())
+        w._Writer__maybe_finalize_chunk()
 
     def write_msg(self, topic: str, msg: Any, stamp_ns: int) -> None:
         """Serialise a rosbags message object with the typestore and record it."""

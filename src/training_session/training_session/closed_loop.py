@@ -130,21 +130,27 @@ class ClosedLoop:
 
     def run(self, until: float | None = None) -> "ClosedLoop":
         end = self.plan.end if until is None else until
-        self.sim.set_walking(self.walking_at(0.0))  # as the sim node: before sample 0 is computed
+        plan = self.plan
+        k, t = 0, 0.0
+        bout = plan.bout_at(t)
+        self.sim.set_walking(bool(bout is not None and bout.walking))  # as the sim node: before sample 0 is computed
         s = self.sim.sample()
-        k = 0
-        while self.stamp_ns(k) * 1e-9 < end:
-            tau = self.step(s, k)
+        while t < end:
+            t_next = self.stamp_ns(k + 1) * 1e-9
+            nxt = bout if bout is not None and bout.start <= t_next < bout.end else plan.bout_at(t_next)
+            tau = self._step(s, k, t, bout)
             # As the sim node: the plan sets walking for the next sample before it is computed.
-            self.sim.set_walking(self.walking_at(self.stamp_ns(k + 1) * 1e-9))
+            self.sim.set_walking(bool(nxt is not None and nxt.walking))
             s = self.sim.step(tau)
-            k += 1
+            k, t, bout = k + 1, t_next, nxt
         return self
 
     def step(self, s: SensorSample, k: int) -> float:
         """Everything the graph does between sample k arriving and its torque command leaving."""
         t = self.stamp_ns(k) * 1e-9
-        bout = self.plan.bout_at(t)
+        return self._step(s, k, t, self.plan.bout_at(t))
+
+    def _step(self, s: SensorSample, k: int, t: float, bout) -> float:
         assist = bool(bout is not None and bout.assist)
         for h in s.heel_strikes:
             h = to_stamp_s(h)

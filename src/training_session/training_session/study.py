@@ -60,7 +60,6 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
     """Run one subject through the protocol and write its session bag; returns run statistics."""
     from rosbags.typesys.stores.ros2_jazzy import (
         builtin_interfaces__msg__Time as Time,
-        sensor_msgs__msg__JointState as JointState,
         std_msgs__msg__Float64 as Float64,
         std_msgs__msg__Float64MultiArray as F64MA,
         std_msgs__msg__Header as Header,
@@ -70,6 +69,7 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
     )
 
     from .bag import BagWriter
+    from .cdr import joint_state_payloads
 
     over = {k: dict(v) for k, v in (job.overrides or {}).items()}
     over.setdefault("learner", {})["learner"] = job.learner
@@ -88,48 +88,70 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
         w.add_topic("/pi2aan/mode", "std_msgs/msg/String", latched=True)
         loop = ClosedLoop(cfg, seed=seed)
         w.write_msg("/session/plan", String(data=loop.plan.to_json()), 0)
+        # The 100 Hz joint states are most of the bag: they are buffered and written as blocks
+        # (cdr.joint_state_payloads + BagWriter.write_block), flushed before any other message,
+        # so the bag holds the same messages in the same order as one write per sample.
+        js: tuple[list[int], list[float], list[float], list[float]] = ([], [], [], [])
+        ns_, pos_, vel_, eff_ = (x.append for x in js)
+
+        def flush() -> None:
+            if js[0]:
+                w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", np.array(js[0], dtype=np.int64),
+                              joint_state_payloads(np.array(js[0], dtype=np.int64), np.array(js[1]), np.array(js[2]), np.array(js[3])))
+                for x in js:
+                    x.clear()
+
         written_events = 0
-        state = {"bout": None, "target": False}
+        state = {"bout": False, "target": False}
+        rate = cfg.sim.sample_rate_hz
+        counts = stats
 
         def on_sample(k, s, ps, cmd, bout) -> None:
             nonlocal written_events
-            ns = loop.stamp_ns(k)
-            label = bout.label if bout is not None else "rest"
-            if label != state["bout"]:
-                state["bout"] = label
-                w.write_msg("/session/state", String(data=label), ns)
-            if loop.target_done and not state["target"]:
+            ns = round(k * 1e9 / rate)  # = loop.stamp_ns(k)
+            if bout is not state["bout"]:
+                state["bout"] = bout
+                flush()
+                w.write_msg("/session/state", String(data=bout.label if bout is not None else "rest"), ns)
+            if not state["target"] and loop.target_done:
                 state["target"] = True
+                flush()
                 d = np.radians(loop.impedance.target.samples_deg)
                 w.write_msg("/session/target_trajectory",
                             F64MA(layout=Layout(dim=[Dim(label="cycle", size=d.size, stride=d.size)], data_offset=0),
                                   data=d.astype(float)), ns)
-            for h in s.heel_strikes:
-                hns = round(h * 1e9)
-                w.write_msg("/orthosis/heel_strike", Header(stamp=stamp(hns), frame_id="ankle"), hns)
-            w.write_msg("/orthosis/joint_states", JointState(
-                header=Header(stamp=stamp(ns), frame_id=""), name=["ankle"],
-                position=np.array([s.angle_rad]), velocity=np.array([s.velocity_rad_s]), effort=np.array([s.torque_nm])), ns)
-            for e in loop.events[written_events:]:
-                if e.kind == "landscape":
-                    wv, g = e.value
-                    data = np.concatenate([wv, g]).astype(float)
-                    w.write_msg("/pi2aan/landscape", F64MA(layout=Layout(dim=[
-                        Dim(label="w", size=len(wv), stride=data.size), Dim(label="g_centers", size=len(g), stride=len(g))],
-                        data_offset=0), data=data), ns)
-                elif e.kind == "J":
-                    w.write_msg("/pi2aan/epoch_cost", Float64(data=float(e.value)), ns)
-                elif e.kind == "mode":
-                    w.write_msg("/pi2aan/mode", String(data=str(e.value)), ns)
-            written_events = len(loop.events)
-            stats["samples"] += 1
+            if s.heel_strikes:
+                flush()
+                for h in s.heel_strikes:
+                    hns = round(h * 1e9)
+                    w.write_msg("/orthosis/heel_strike", Header(stamp=stamp(hns), frame_id="ankle"), hns)
+            ns_(ns)
+            pos_(s.angle_rad)
+            vel_(s.velocity_rad_s)
+            eff_(s.torque_nm)
+            if len(loop.events) > written_events:
+                flush()
+                for e in loop.events[written_events:]:
+                    if e.kind == "landscape":
+                        wv, g = e.value
+                        data = np.concatenate([wv, g]).astype(float)
+                        w.write_msg("/pi2aan/landscape", F64MA(layout=Layout(dim=[
+                            Dim(label="w", size=len(wv), stride=data.size), Dim(label="g_centers", size=len(g), stride=len(g))],
+                            data_offset=0), data=data), ns)
+                    elif e.kind == "J":
+                        w.write_msg("/pi2aan/epoch_cost", Float64(data=float(e.value)), ns)
+                    elif e.kind == "mode":
+                        w.write_msg("/pi2aan/mode", String(data=str(e.value)), ns)
+                written_events = len(loop.events)
             if bout is not None and bout.assist:
-                stats["samples_T"] += 1
-                stats["abs_tau_sum_T"] += abs(cmd.tau_nm)
-                stats["g2_sum_T"] += cmd.g * cmd.g
+                counts["samples_T"] += 1
+                counts["abs_tau_sum_T"] += abs(cmd.tau_nm)
+                counts["g2_sum_T"] += cmd.g * cmd.g
 
         loop.on_sample = on_sample
         loop.run()
+        flush()
+        stats["samples"] = loop.samples
     n_t = max(stats["samples_T"], 1)
     return {"bag": job.bag, "subject": job.subject_index, "sim_seconds": stats["samples"] / cfg.sim.sample_rate_hz,
             "mean_abs_tau_T_nm": stats["abs_tau_sum_T"] / n_t, "mean_g2_T": stats["g2_sum_T"] / n_t}
