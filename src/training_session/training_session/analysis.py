@@ -39,6 +39,7 @@ from .bag import BagError, open_bag, typestore
 from .protocol import Bout, Plan
 
 __all__ = [
+    "write_results",
     "SessionData",
     "StrideErrors",
     "SessionResult",
@@ -606,8 +607,14 @@ def summary_dict(results: Sequence[SessionResult], group: GroupResult) -> dict[s
 
 def analyse(bags: Sequence[str | Path], out: str | Path, figures: bool = True) -> dict[str, Any]:
     """Analyse bags into ``out`` (summary.json, report.md, figures); returns the summary."""
+    return write_results([analyse_session(load_session(b)) for b in bags], out, figures)
+
+
+def write_results(results: Sequence[SessionResult], out: str | Path, figures: bool = True) -> dict[str, Any]:
+    """Group statistics, summary.json, report.md and the figures of sessions analysed already
+    (the study analyses each subject's bag in the worker that wrote it)."""
     out = Path(out)
-    results = [analyse_session(load_session(b)) for b in bags]
+    results = list(results)
     group = group_statistics(results)
     summary = summary_dict(results, group)
     out.mkdir(parents=True, exist_ok=True)

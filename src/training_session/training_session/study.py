@@ -80,6 +80,7 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
     def stamp(ns: int) -> Any:
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
+    t_start = time.perf_counter()
     stats = {"samples": 0, "abs_tau_sum_T": 0.0, "g2_sum_T": 0.0, "samples_T": 0}
     with BagWriter(Path(job.bag), split_seconds=60.0, fsync=False) as w:
         w.add_topic("/session/plan", "std_msgs/msg/String", latched=True)
@@ -153,7 +154,12 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
         flush()
         stats["samples"] = loop.samples
     n_t = max(stats["samples_T"], 1)
-    return {"bag": job.bag, "subject": job.subject_index, "sim_seconds": stats["samples"] / cfg.sim.sample_rate_hz,
+    from .analysis import analyse_session, load_session
+
+    t_run = time.perf_counter()
+    result = analyse_session(load_session(job.bag))  # the bag as written, by pi2aan-analyze's code
+    t_end = time.perf_counter()
+    return {"result": result, "run_wall_s": t_run - t_start, "analysis_wall_s": t_end - t_run, "bag": job.bag, "subject": job.subject_index, "sim_seconds": stats["samples"] / cfg.sim.sample_rate_hz,
             "mean_abs_tau_T_nm": stats["abs_tau_sum_T"] / n_t, "mean_g2_T": stats["g2_sum_T"] / n_t}
 
 
@@ -161,7 +167,7 @@ def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: 
               workers: int | None = None, config_dir: str | Path = ROOT_CONFIG,
               overrides: dict[str, dict] | None = None, figures: bool = True, progress: bool = True) -> dict[str, Any]:
     """Run ``subjects`` simulated subjects, write their bags under ``out/bags`` and analyse them."""
-    from .analysis import analyse
+    from .analysis import write_results
 
     out = Path(out)
     (out / "bags").mkdir(parents=True, exist_ok=True)
@@ -184,15 +190,18 @@ def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: 
                 _progress(progress, len(results), subjects, t0)
     wall = time.perf_counter() - t0
     results.sort(key=lambda r: r["subject"])
-    summary = analyse([r["bag"] for r in results], out, figures=figures)
+    summary = write_results([r.pop("result") for r in results], out, figures=figures)
     sim_s = sum(r["sim_seconds"] for r in results)
     summary["study"] = {"learner": learner, "subjects": subjects, "seed": seed, "profile": profile, "workers": workers,
                         "simulated_seconds": sim_s, "wall_seconds": wall, "speed_x_real_time": sim_s / wall,
                         "per_subject": results}
     (out / "summary.json").write_text(json.dumps(_clean(summary), indent=2))
     if progress:
+        run = sum(r["run_wall_s"] for r in results)
+        ana = sum(r["analysis_wall_s"] for r in results)
         print(f"pi2aan-study: {subjects} subject(s), {sim_s:.0f} simulated s in {wall:.1f} wall s "
-              f"= {sim_s / wall:.0f} x real time on {workers} worker(s); results in {out}", flush=True)
+              f"= {sim_s / wall:.0f} x real time on {workers} worker(s) (per subject: protocol and bag "
+              f"{run / subjects:.1f} s, analysis of the bag {ana / subjects:.1f} s); results in {out}", flush=True)
     return summary
 
 
