@@ -4,20 +4,22 @@
 #
 #   ./run_session.sh [--profile short|paper] [--seed N] [--plant sim|driver]
 #                    [--mode lockstep|realtime] [--out DIR] [--config DIR]
+#                    [--rt-priority N]   (SCHED_FIFO N for the control path; 0 = off)
 #
 # Nodes start with `ros2 run <pkg> <exe>` where a `ros2` command exists (a full ROS 2
 # install after `colcon build` and sourcing), else as the console scripts of .venv.
 # Every process started here is stopped on exit, on failure of any node and on Ctrl-C.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-profile=short seed=1 plant=sim mode=lockstep out="" cfg="$root/config"
-usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; }
+profile=short seed=1 plant=sim mode=lockstep out="" cfg="$root/config" rt=0
+usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
     case "$1" in
         --profile) profile="$2"; shift 2 ;;
         --seed) seed="$2"; shift 2 ;;
         --plant) plant="$2"; shift 2 ;;
         --mode) mode="$2"; shift 2 ;;
+        --rt-priority) rt="$2"; shift 2 ;;
         --out) out="$2"; shift 2 ;;
         --config) cfg="$(cd "$2" && pwd)" || { echo "run_session: --config: no folder '$2'" >&2; exit 2; }; shift 2 ;;
         -h|--help) usage; exit 0 ;;
@@ -27,6 +29,7 @@ done
 case "$profile" in short|paper) ;; *) echo "run_session: --profile must be short or paper, not '$profile'" >&2; exit 2 ;; esac
 case "$plant" in sim|driver) ;; *) echo "run_session: --plant must be sim or driver, not '$plant'" >&2; exit 2 ;; esac
 case "$mode" in lockstep|realtime) ;; *) echo "run_session: --mode must be lockstep or realtime, not '$mode'" >&2; exit 2 ;; esac
+{ [[ "$rt" =~ ^[0-9]+$ ]] && [ "$rt" -le 98 ]; } || { echo "run_session: --rt-priority must be 0 (off) or a SCHED_FIFO priority 1..98, not '$rt'" >&2; exit 2; }
 [[ "$seed" =~ ^[0-9]+$ ]] || { echo "run_session: --seed must be a non-negative integer, not '$seed'" >&2; exit 2; }
 if [ "$plant" = driver ] && [ "$mode" = lockstep ]; then
     # A board (or its emulator) runs on the wall clock: there is no lock-step with hardware.
@@ -62,10 +65,10 @@ orthosis_sim:
     wait_for_plan: true
     min_subscribers: 5      # phase_estimator, impedance_controller, pi2aan_learner, session_manager, session_recorder
     followers: session_recorder   # lock-step: never more than max_follower_lag_s ahead of the bag
-phase_estimator:
-  ros__parameters: {use_sim_time: $use_sim_time}
+phase_estimator:             # acts on sample stamps only: no /clock callback per sample (DESIGN.md, Time)
+  ros__parameters: {use_sim_time: false}
 impedance_controller:
-  ros__parameters: {use_sim_time: $use_sim_time, wait_for_policy: $lockstep}
+  ros__parameters: {use_sim_time: false, wait_for_policy: $lockstep}
 pi2aan_learner:
   ros__parameters: {use_sim_time: $use_sim_time, seed: $seed}
 session_recorder:
@@ -81,15 +84,18 @@ YAML
 pids=() names=()
 missing=()
 have_exe() { [ -x "$venv_bin/$2" ] || { command -v ros2 >/dev/null 2>&1 && ros2 pkg executables "$1" 2>/dev/null | grep -qw "$2"; }; }
-# start_node PKG EXE PARAMS_FILE: one process, its config file then the overlay, output to $logs/EXE.log
+# start_node PKG EXE PARAMS_FILE [rt]: one process, its config file then the overlay, output to
+# $logs/EXE.log; with "rt" and --rt-priority N the node runs under SCHED_FIFO N (gait_common.ros_params
+# reads PI2AAN_RT_PRIORITY before rclpy.init, and refuses with exit 2 where that is not allowed).
 start_node() {
-    local pkg=$1 exe=$2 params=$3
+    local pkg=$1 exe=$2 params=$3 prio=0
+    [ "${4:-}" = rt ] && prio=$rt
     if ! have_exe "$pkg" "$exe"; then missing+=("$pkg/$exe"); return 0; fi
     local args=(--ros-args --params-file "$params" --params-file "$overlay")
     if command -v ros2 >/dev/null 2>&1; then
-        ros2 run "$pkg" "$exe" "${args[@]}" >"$logs/$exe.log" 2>&1 &
+        PI2AAN_RT_PRIORITY=$prio ros2 run "$pkg" "$exe" "${args[@]}" >"$logs/$exe.log" 2>&1 &
     else
-        "$venv_bin/$exe" "${args[@]}" >"$logs/$exe.log" 2>&1 &
+        PI2AAN_RT_PRIORITY=$prio "$venv_bin/$exe" "${args[@]}" >"$logs/$exe.log" 2>&1 &
     fi
     pids+=($!) names+=("$exe")
     echo "run_session: started $pkg/$exe (pid $!)"
@@ -108,13 +114,13 @@ trap 'stop_all' EXIT
 trap 'echo "run_session: interrupted, stopping every node" >&2; exit 130' INT TERM
 
 if [ "$plant" = sim ]; then
-    start_node orthosis_sim orthosis_sim_node "$cfg/orthosis_sim.yaml"
+    start_node orthosis_sim orthosis_sim_node "$cfg/orthosis_sim.yaml" rt
 else
-    start_node safe_orthosis_driver board_emulator "$cfg/driver.yaml"
-    start_node safe_orthosis_driver orthosis_driver "$cfg/driver.yaml"
+    start_node safe_orthosis_driver board_emulator "$cfg/driver.yaml" rt
+    start_node safe_orthosis_driver orthosis_driver "$cfg/driver.yaml" rt
 fi
-start_node gait_phase phase_estimator "$cfg/gait_phase.yaml"
-start_node pi2aan_controller impedance_controller "$cfg/pi2aan.yaml"
+start_node gait_phase phase_estimator "$cfg/gait_phase.yaml" rt
+start_node pi2aan_controller impedance_controller "$cfg/pi2aan.yaml" rt
 start_node pi2aan_controller pi2aan_learner "$cfg/pi2aan.yaml"
 start_node training_session session_recorder "$cfg/session.yaml"
 start_node training_session session_manager "$cfg/session.yaml"

@@ -42,6 +42,8 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 from gait_common.messages import SAMPLE_QOS
+from gait_common.ros_params import apply_rt_priority
+apply_rt_priority()  # as run_node: PI2AAN_RT_PRIORITY, before rclpy.init
 rclpy.init()
 n = rclpy.create_node(sys.argv[3])
 pub = n.create_publisher(JointState, sys.argv[2], SAMPLE_QOS)
@@ -79,8 +81,9 @@ def overlay(path: Path, rate: float, lockstep: bool) -> Path:
     path.write_text(yaml.safe_dump({
         "orthosis_sim": {"ros__parameters": {"lockstep": lockstep, "sample_rate_hz": rate, "physics_rate_hz": max(1000.0, rate * 5),
                                              "wait_for_plan": False, "min_subscribers": 2}},
-        "phase_estimator": {"ros__parameters": {"sample_rate_hz": rate, "use_sim_time": lockstep}},
-        "impedance_controller": {"ros__parameters": {"use_sim_time": lockstep}},
+        # as run_session.sh: the two act on sample stamps only and run on the wall clock
+        "phase_estimator": {"ros__parameters": {"sample_rate_hz": rate, "use_sim_time": False}},
+        "impedance_controller": {"ros__parameters": {"use_sim_time": False}},
     }))
     return path
 
@@ -285,7 +288,14 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=30.0, help="real-time run per rate (s)")
     ap.add_argument("--rates", type=float, nargs="+", default=[100.0, 400.0])
     ap.add_argument("--lockstep-seconds", type=float, default=20.0)
+    ap.add_argument("--rt-priority", type=int, default=0,
+                    help="SCHED_FIFO priority for every process of both chains and this probe (0: default scheduler)")
     a = ap.parse_args()
+    if a.rt_priority:
+        from gait_common.ros_params import RT_PRIORITY_ENV, apply_rt_priority
+
+        os.environ[RT_PRIORITY_ENV] = str(a.rt_priority)
+        apply_rt_priority()  # the probe and the bare publisher too: both chains are measured alike
     tmp = Path(tempfile.mkdtemp(prefix="bench-graph-"))
     rows = []
     for rate in a.rates:
@@ -302,7 +312,9 @@ def main() -> int:
     ls = graph_lockstep(a.lockstep_seconds, tmp)
     bare = bare_lockstep(a.lockstep_seconds, tmp)
     rows.append(("lock-step speed, sim+estimator+impedance [sim s / wall s]", ls, bare, "bare 2-hop round trip"))
+    sched = f"SCHED_FIFO {a.rt_priority}" if a.rt_priority else "default scheduler"
     for name, value, limit, what in rows:
+        name = f"{name} ({sched})"
         ratio = value / limit if limit else float("nan")
         print(f"{name} | {value:.3f} | {limit:.3f} ({what}) | {ratio:.2f}")
     return 0

@@ -63,8 +63,8 @@ def start_graph(tmp: Path, profile: dict, group: ProcessGroup) -> dict:
     overlay = params_overlay(tmp / "overlay.yaml", {
         "orthosis_sim": {"lockstep": True, "seed": SEED, "wait_for_plan": True, "min_subscribers": 5,
                          "followers": "session_recorder"},
-        "phase_estimator": {"use_sim_time": True},
-        "impedance_controller": {"use_sim_time": True, "wait_for_policy": True, "policy_timeout_s": 0.5},
+        "phase_estimator": {"use_sim_time": False},  # as run_session.sh: stamps only, no /clock per sample
+        "impedance_controller": {"use_sim_time": False, "wait_for_policy": True, "policy_timeout_s": 0.5},
         "pi2aan_learner": {"use_sim_time": True, "seed": SEED, **LEARNER},
         "session_recorder": {"use_sim_time": True, "output_dir": str(tmp), "session_name": "bag"},
         "session_manager": {"use_sim_time": True, "profile": "short", "short": profile},

@@ -72,8 +72,8 @@ def test_torque_properties(e, g, tau, db):
 def test_torque_vectorised_equals_scalar(e, g):
     vec = impedance_torque(np.array(e), g, 5.0, 1.0)
     assert vec.shape == (len(e),)
-    for x, t in zip(e, vec):
-        assert float(impedance_torque(x, g, 5.0, 1.0)) == t
+    for x, t in zip(e, vec):  # floats take math's expm1, arrays numpy's: equal to an ulp
+        assert float(impedance_torque(x, g, 5.0, 1.0)) == pytest.approx(t, rel=1e-15, abs=0.0)
 
 
 # ---- (4)-(5) kernels and landscape ---------------------------------------------------
@@ -159,3 +159,11 @@ def test_applied_gain_clips_magnitude():
     assert applied_gain(4.0, np.array([4.0, 4.0]), c, 5.0, g_max=1.5) == 1.5
     assert applied_gain(4.0, np.array([-4.0, -4.0]), c, 5.0, g_max=1.5) == -1.5
     assert applied_gain(4.0, np.array([0.2, 0.2]), c, 5.0, g_max=1.5) == pytest.approx(0.2)
+
+
+def test_torque_of_python_floats_is_a_float_of_the_same_formula():
+    """The per-sample path passes floats: (1)-(3) run on math, not numpy, with the same result."""
+    t = impedance_torque(3.0, 0.5, 5.0, 1.0)
+    assert type(t) is float and t == 3.1606027941427883
+    assert type(deadband(-3.0, 1.0)) is float and deadband(-3.0, 1.0) == -2.0
+    assert deadband(0.0, 0.0) == 0.0 and impedance_torque(0.0, 0.5, 5.0, 0.0) == 0.0

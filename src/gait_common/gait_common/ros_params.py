@@ -8,6 +8,7 @@ validate. A bad value raises :class:`gait_common.config.ConfigError`, and
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Any, Callable, TypeVar
 
@@ -21,7 +22,13 @@ from .config import Config, ConfigError
 
 C = TypeVar("C", bound=Config)
 
-__all__ = ["declare_config", "diagnostic_status", "publish_diagnostics", "run_node"]
+__all__ = ["RT_PRIORITY_ENV", "apply_rt_priority", "declare_config", "diagnostic_status", "publish_diagnostics", "run_node"]
+
+#: Environment variable that puts a node's process (and the DDS threads rclpy starts in it) under
+#: SCHED_FIFO at this priority. It has to act before rclpy.init, which is why it is not a ROS
+#: parameter; run_session.sh --rt-priority sets it for the control path (driver or simulator,
+#: phase estimator, impedance controller), not for the learner, recorder or session manager.
+RT_PRIORITY_ENV = "PI2AAN_RT_PRIORITY"
 
 
 def _descriptor(name: str, meta: dict[str, Any]) -> ParameterDescriptor:
@@ -101,6 +108,31 @@ def publish_diagnostics(node: Node, publisher, statuses: list[DiagnosticStatus])
 N = TypeVar("N", bound=Node)
 
 
+def apply_rt_priority(env: "dict[str, str] | None" = None) -> int | None:
+    """Switch this process to SCHED_FIFO if ``PI2AAN_RT_PRIORITY`` asks for it; returns the priority.
+
+    Empty or 0: the default scheduler (None). A value that is not 1..98, or a system that does not
+    allow real-time scheduling, raises ConfigError: a user who asked for a real-time control path
+    must not silently get a best-effort one."""
+    text = (os.environ if env is None else env).get(RT_PRIORITY_ENV, "").strip()
+    if text in ("", "0"):
+        return None
+    try:
+        prio = int(text)
+    except ValueError:
+        prio = -1
+    if not 1 <= prio <= 98:
+        raise ConfigError(f"{RT_PRIORITY_ENV} = {text!r}: expected a SCHED_FIFO priority 1..98, or 0/empty for the default scheduler")
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+    except OSError as exc:
+        raise ConfigError(
+            f"{RT_PRIORITY_ENV} = {prio}: cannot switch to SCHED_FIFO ({exc.strerror}); allow real-time "
+            f"scheduling (ulimit -r, CAP_SYS_NICE) or unset {RT_PRIORITY_ENV}"
+        ) from None
+    return prio
+
+
 def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executor: str = "single", usage: str = "") -> int:
     """Initialise rclpy, build the node, spin until Ctrl-C/SIGTERM; exit 2 on a bad parameter.
 
@@ -112,6 +144,11 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
     if usage and any(a in ("-h", "--help") for a in argv[1:]):
         print(usage)
         return 0
+    try:
+        apply_rt_priority()
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        return 2
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
     code = 0

@@ -228,15 +228,16 @@ def _make_node():
                 self.pub_hs.publish(Header(stamp=to_time(self.t0_ns + round(t_ev * 1e9)), frame_id="ankle"))
             for t_ev in s.toe_offs:
                 self.pub_to.publish(Header(stamp=to_time(self.t0_ns + round(t_ev * 1e9)), frame_id="ankle"))
-            if self.cfg.publish_truth:
-                self.pub_phase.publish(joint_state(stamp, "gait_phase", position=[s.true_phase]))
-                self.pub_int.publish(joint_state(stamp, "ankle", position=[s.intended_angle_rad]))
             m = joint_state(stamp, "ankle", [s.angle_rad], [s.velocity_rad_s], [s.torque_nm])
             self.walking = s.walking
             if self.cfg.lockstep:
                 self.waiting = True
                 self.published_at = time.monotonic()
             self.pub_js.publish(m)
+            # The ground truth is for the bag and the tests, off the control path: after the sample.
+            if self.cfg.publish_truth:
+                self.pub_phase.publish(joint_state(stamp, "gait_phase", position=[s.true_phase]))
+                self.pub_int.publish(joint_state(stamp, "ankle", position=[s.intended_angle_rad]))
 
         def publish_diag(self) -> None:
             c = self.counts

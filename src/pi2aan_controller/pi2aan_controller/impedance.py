@@ -79,7 +79,8 @@ def landscape(phi: np.ndarray | float, w: np.ndarray, centers: np.ndarray, mu: f
 
 class _ScalarOps:
     """The few numpy functions (1)-(3) use, for Python floats: the per-sample path calls the
-    same formula with plain floats, where each numpy call would cost about a microsecond."""
+    same formula with plain floats, where each numpy call would cost about a microsecond. The
+    results agree with the array path to an ulp (libm's expm1 against numpy's)."""
 
     @staticmethod
     def sign(x: float) -> float:

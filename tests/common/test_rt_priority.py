@@ -1,0 +1,44 @@
+"""gait_common.ros_params.apply_rt_priority: PI2AAN_RT_PRIORITY puts a node under SCHED_FIFO, or
+refuses clearly; it never silently leaves a requested real-time control path best-effort."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from gait_common.config import ConfigError
+from gait_common.ros_params import RT_PRIORITY_ENV, apply_rt_priority
+
+
+@pytest.mark.parametrize("text", ["", "0", "  "])
+def test_unset_or_zero_keeps_the_default_scheduler(text):
+    assert apply_rt_priority({RT_PRIORITY_ENV: text}) is None
+    assert apply_rt_priority({}) is None
+
+
+@pytest.mark.parametrize("text", ["high", "99", "-3", "1.5"])
+def test_a_bad_priority_is_refused_naming_the_variable(text):
+    with pytest.raises(ConfigError, match=rf"{RT_PRIORITY_ENV} = '{text}'.*1\.\.98"):
+        apply_rt_priority({RT_PRIORITY_ENV: text})
+
+
+def test_a_valid_priority_gives_sched_fifo_or_a_clear_refusal():
+    """In a child process (the scheduler is per process): either SCHED_FIFO at that priority, or,
+    where real-time scheduling is not allowed, a ConfigError saying how to allow it."""
+    code = (
+        "import os, sys\n"
+        "from gait_common.config import ConfigError\n"
+        "from gait_common.ros_params import apply_rt_priority\n"
+        "try:\n"
+        "    p = apply_rt_priority({'PI2AAN_RT_PRIORITY': '5'})\n"
+        "except ConfigError as e:\n"
+        "    print('refused', e); sys.exit(0)\n"
+        "print('fifo', p, os.sched_getscheduler(0) == os.SCHED_FIFO, os.sched_getparam(0).sched_priority)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=dict(os.environ))
+    assert out.returncode == 0, out.stderr
+    line = out.stdout.strip()
+    assert line == "fifo 5 True 5" or (line.startswith("refused") and "ulimit -r" in line), line
