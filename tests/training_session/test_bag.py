@@ -304,6 +304,9 @@ def test_write_block_reads_back_as_the_same_messages_in_order(tmp_path_factory, 
     with BagWriter(path, split_seconds=split, chunk_bytes=chunk, fsync=False) as w:
         w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", ns[:half], rows[:half])
         w.write("/impedance/gain", "std_msgs/msg/Float64", int(ns[half]), _float64(1.0))
+        if half < n - 1:  # a single write on the same channel between two blocks (the index merges them)
+            w.write("/orthosis/joint_states", "sensor_msgs/msg/JointState", int(ns[half]), rows[half].tobytes())
+            half += 1
         w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", ns[half:], rows[half:])
     with open_bag(path) as r:
         got = list(r.raw())

@@ -108,7 +108,7 @@ class SimNodeConfig(SimConfig):
         return SimConfig(**{k: v for k, v in self.to_dict().items() if k in names})
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)  # not frozen: built every sample, and a frozen dataclass costs 6x to build
 class SensorSample:
     t: float                         # time of this sample (s), t = k / sample_rate_hz
     angle_rad: float                 # encoder angle (noise, quantisation); dorsiflexion positive

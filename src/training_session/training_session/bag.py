@@ -292,10 +292,10 @@ class BagWriter:
         builder.message_start_time = lo if builder.num_messages == 0 else min(builder.message_start_time, lo)
         builder.message_end_time = max(builder.message_end_time, hi)
         index = builder.message_indices.get(cid)
-        if index is None:
-            index = builder.message_indices[cid] = MessageIndex(channel_id=cid, records=[])
-        offsets = builder.count + np.arange(m, dtype=np.int64) * part.dtype.itemsize
-        index.records.extend(zip(part["log"].tolist(), offsets.tolist()))
+        if not isinstance(index, _BlockIndex):  # none yet, or mcap's own (single writes came first)
+            index = builder.message_indices[cid] = _BlockIndex(cid, index.records if index is not None else [])
+        offsets = builder.count + np.arange(m, dtype=np.uint64) * np.uint64(part.dtype.itemsize)
+        index.blocks.append(np.column_stack([part["log"], offsets]).astype("<u8"))
         builder.num_messages += m
         builder.record_writer.write(part.tobytes())
         w._Writer__maybe_finalize_chunk()
@@ -403,6 +403,33 @@ class BagWriter:
         with self._lock:
             text = _metadata_text(list(self._topics.values()), self._files, self.custom_data)
             _atomic_write(self.path / METADATA, text, self.fsync)
+
+
+class _BlockIndex(MessageIndex):
+    """A chunk's message index for one channel whose entries come mostly in numpy blocks.
+
+    mcap's MessageIndex writes its (log time, offset) entries with two Python calls each; this one
+    writes the blocks' entries as one array, merged with any single writes' entries by offset."""
+
+    def __init__(self, channel_id: int, records: list) -> None:
+        super().__init__(channel_id=channel_id, records=records)
+        self.blocks: list = []
+
+    def write(self, stream: Any) -> None:
+        import numpy as np
+        from mcap.opcode import Opcode
+
+        parts = list(self.blocks)
+        if self.records:
+            parts.append(np.asarray(self.records, dtype="<u8").reshape(-1, 2))
+        entries = np.concatenate(parts) if parts else np.zeros((0, 2), dtype="<u8")
+        if len(parts) > 1:
+            entries = entries[np.argsort(entries[:, 1], kind="stable")]
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(entries.shape[0] * 16)
+        stream.write(np.ascontiguousarray(entries, dtype="<u8").tobytes())
+        stream.finish_record()
 
 
 def _atomic_write(path: Path, text: str, fsync: bool) -> None:
