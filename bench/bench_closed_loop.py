@@ -1,12 +1,17 @@
 #!/usr/bin/env python3
-"""Speed of the in-process closed loop (training_session.closed_loop): the graph's core objects
-(sim, phase estimator, learner, impedance law, baseline/target) driven sample by sample, no ROS.
+"""Speed of the in-process closed loop (training_session.closed_loop) and of the study runner.
+
+The closed loop: the graph's core objects (sim, phase estimator, learner, impedance law,
+baseline/target) driven sample by sample, no ROS, one subject. The study: `pi2aan-study` (the
+closed loop per subject, its bag written, read back and analysed) for 1, 2 and 10 subjects of the
+`short` profile on up to two worker processes, as simulated subject-seconds per wall second — how
+it scales with subjects on this machine.
 
 Prints `figure | value | limit | ratio`; the limit is the issue's goal for the in-process study
 (≥ 2000× real time on this machine), and the alternative is the plant alone (bench_sim.py's
 figure, measured here again in the same run).
 
-    .venv/bin/python bench/bench_closed_loop.py [--seconds 200]
+    .venv/bin/python bench/bench_closed_loop.py [--seconds 200] [--subjects 1 2 10]
 """
 
 from __future__ import annotations
@@ -21,12 +26,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seconds", type=float, default=200.0, help="simulated seconds of the short profile")
+    ap.add_argument("--seconds", type=float, default=200.0, help="simulated seconds of the short profile (after a 20 s warm-up)")
+    ap.add_argument("--subjects", type=int, nargs="*", default=[1, 2, 10], help="study sizes to time (short profile)")
     a = ap.parse_args()
     from orthosis_sim.simulation import SimConfig, Simulation
     from training_session.closed_loop import ClosedLoop, load_closed_loop_config
 
     cfg = load_closed_loop_config(ROOT / "config", "short", 1)
+    ClosedLoop(cfg, seed=2).run(until=20.0)  # warm up: lazy imports and first-use costs are not per sample
     loop = ClosedLoop(cfg, seed=1)
     t0 = time.perf_counter()
     loop.run(until=a.seconds)
@@ -44,6 +51,18 @@ def main() -> int:
     print(f"in-process closed loop vs the plant alone [sim s / wall s] | {speed:.0f} | {plant:.0f} (plant alone) | {speed / plant:.2f}")
     per_sample_us = 1e6 * wall / (a.seconds * sim.cfg.sample_rate_hz)
     print(f"in-process closed loop per sample [us] | {per_sample_us:.1f} | 10000 (100 Hz period) | {per_sample_us / 1e4:.4f}")
+    import os
+    import tempfile
+
+    from training_session.study import run_study
+
+    for n in a.subjects:
+        with tempfile.TemporaryDirectory(prefix="bench-study-") as tmp:
+            workers = min(n, os.cpu_count() or 1)
+            st = run_study("pi2aan", n, 1, Path(tmp) / "s", "short", workers, figures=False, progress=False)["study"]
+        x = st["speed_x_real_time"]
+        print(f"pi2aan-study, {n} subject(s) on {workers} worker(s), bags and analysis included "
+              f"[simulated subject-s / wall s] | {x:.0f} | 2000 (goal) | {x / 2000:.2f}")
     return 0
 
 

@@ -288,6 +288,8 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=30.0, help="real-time run per rate (s)")
     ap.add_argument("--rates", type=float, nargs="+", default=[100.0, 400.0])
     ap.add_argument("--lockstep-seconds", type=float, default=20.0)
+    ap.add_argument("--no-bare", action="store_true",
+                    help="skip the bare echo chain and lock-step (e.g. a 10-minute missed-deadline run of the graph)")
     ap.add_argument("--rt-priority", type=int, default=0,
                     help="SCHED_FIFO priority for every process of both chains and this probe (0: default scheduler)")
     a = ap.parse_args()
@@ -300,7 +302,7 @@ def main() -> int:
     rows = []
     for rate in a.rates:
         g, diag, cpu = graph_realtime(rate, a.seconds, tmp)
-        b = bare_realtime(rate, a.seconds, tmp)
+        b = [] if a.no_bare else bare_realtime(rate, a.seconds, tmp)
         for q, name in ((50, "p50"), (99, "p99"), (100, "max")):
             gv, bv = pct(g, q), pct(b, q)
             rows.append((f"sensor->command latency {name} @ {rate:.0f} Hz [ms]", gv, bv, "bare echo chain (2 hops)"))
@@ -309,13 +311,14 @@ def main() -> int:
                      float(diag.get("samples", 0) or 0), "samples published"))
         for name, pct_cpu in cpu.items():
             rows.append((f"CPU of {name} @ {rate:.0f} Hz [% of one core]", pct_cpu, 100.0, "one core"))
-    ls = graph_lockstep(a.lockstep_seconds, tmp)
-    bare = bare_lockstep(a.lockstep_seconds, tmp)
-    rows.append(("lock-step speed, sim+estimator+impedance [sim s / wall s]", ls, bare, "bare 2-hop round trip"))
+    if not a.no_bare:
+        ls = graph_lockstep(a.lockstep_seconds, tmp)
+        bare = bare_lockstep(a.lockstep_seconds, tmp)
+        rows.append(("lock-step speed, sim+estimator+impedance [sim s / wall s]", ls, bare, "bare 2-hop round trip"))
     sched = f"SCHED_FIFO {a.rt_priority}" if a.rt_priority else "default scheduler"
     for name, value, limit, what in rows:
         name = f"{name} ({sched})"
-        ratio = value / limit if limit else float("nan")
+        ratio = value / limit if limit and limit == limit else float("nan")
         print(f"{name} | {value:.3f} | {limit:.3f} ({what}) | {ratio:.2f}")
     return 0
 

@@ -27,5 +27,14 @@ for script in "$root"/bench/bench_*.py; do
     echo "$out" >> "$log"
     echo "$out" | awk -F' [|] ' -v s="$name" 'NF >= 4 { printf "%s | %s | %s | %s\n", $1, $2, $3, $4 }'
     [ $rc -eq 0 ] || { echo "$name | FAILED (exit $rc, see bench/last_run.log) | | "; status=1; }
+    if [ "$name" = bench_graph.py ] && chrt -f 1 true 2>/dev/null; then
+        # the same with the control path (and the bare chain) under SCHED_FIFO: --rt-priority of run_session.sh
+        out=$("$py" "$script" "${args[@]}" --rt-priority 20 2>>"$log")
+        rc=$?
+        echo "## $name --rt-priority 20 (exit $rc)" >> "$log"
+        echo "$out" >> "$log"
+        echo "$out" | awk -F' [|] ' 'NF >= 4 && $1 !~ /^CPU/ { printf "%s | %s | %s | %s\n", $1, $2, $3, $4 }'
+        [ $rc -eq 0 ] || { echo "$name --rt-priority 20 | FAILED (exit $rc, see bench/last_run.log) | | "; status=1; }
+    fi
 done
 exit $status

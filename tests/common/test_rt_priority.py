@@ -42,3 +42,32 @@ def test_a_valid_priority_gives_sched_fifo_or_a_clear_refusal():
     assert out.returncode == 0, out.stderr
     line = out.stdout.strip()
     assert line == "fifo 5 True 5" or (line.startswith("refused") and "ulimit -r" in line), line
+
+
+def test_a_node_started_with_the_variable_runs_under_sched_fifo(procs):
+    """The real executable: phase_estimator with PI2AAN_RT_PRIORITY=7 is a SCHED_FIFO process (its
+    DDS threads too), or, where that is not allowed, exits 2 naming the variable."""
+    import time
+
+    proc = procs.start("phase_estimator", env={RT_PRIORITY_ENV: "7"})
+    deadline = time.monotonic() + 30.0
+    policies: set[int] = set()
+    prios: set[int] = set()
+    threads: list[int] = []
+    # The console script first runs the wheels' bootstrapper, which re-executes Python under the
+    # same pid: wait until the node itself is up (its DDS threads exist) rather than look once.
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            threads = [int(t) for t in os.listdir(f"/proc/{proc.pid}/task")]
+            policies = {os.sched_getscheduler(t) for t in threads}
+            prios = {os.sched_getparam(t).sched_priority for t in threads}
+        except (FileNotFoundError, ProcessLookupError):  # a thread ended between listing and asking
+            continue
+        if policies == {os.SCHED_FIFO} and len(threads) > 3:
+            break
+        time.sleep(0.1)
+    if proc.poll() is not None:
+        assert proc.returncode == 2 and RT_PRIORITY_ENV in procs.output(proc), procs.output(proc)
+        return
+    assert policies == {os.SCHED_FIFO} and len(threads) > 3, (policies, len(threads))
+    assert prios == {7}, prios

@@ -32,6 +32,9 @@ def test_help_and_bad_options():
     assert r.returncode == 2 and "--profile must be short or paper, not 'long'" in r.stderr
     r = run("--seed", "x")
     assert r.returncode == 2 and "--seed must be a non-negative integer" in r.stderr
+    r = run("--rt-priority", "99")
+    assert r.returncode == 2 and "--rt-priority must be 0 (off) or a SCHED_FIFO priority 1..98, not '99'" in r.stderr
+    assert "--rt-priority N" in run("--help").stdout
 
 
 def test_bad_parameter_stops_the_session_naming_node_and_parameter(tmp_path):

@@ -124,6 +124,17 @@ def apply_rt_priority(env: "dict[str, str] | None" = None) -> int | None:
     if not 1 <= prio <= 98:
         raise ConfigError(f"{RT_PRIORITY_ENV} = {text!r}: expected a SCHED_FIFO priority 1..98, or 0/empty for the default scheduler")
     try:
+        # every thread that exists already (e.g. a BLAS pool started by importing numpy), and this
+        # one, whose policy the threads rclpy and Fast DDS start later inherit
+        try:
+            tids = [int(t) for t in os.listdir("/proc/self/task")]
+        except OSError:
+            tids = []
+        for tid in tids:
+            try:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(prio))
+            except ProcessLookupError:  # a thread that has ended meanwhile
+                pass
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
     except OSError as exc:
         raise ConfigError(

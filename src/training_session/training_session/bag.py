@@ -199,20 +199,8 @@ class BagWriter:
     # -- writing
     def write(self, topic: str, msgtype: str, stamp_ns: int, data: bytes | memoryview) -> None:
         """Record one serialised (CDR) message received at ``stamp_ns`` (bag time, ns)."""
-        if self._closed:
-            raise BagError(f"{self.path}: bag is closed")
-        if self._worker_error is not None:
-            raise BagError(f"{self.path}: closing an MCAP file failed: {self._worker_error}")
-        if topic not in self._topics:
-            self.add_topic(topic, msgtype)
         stamp_ns = int(stamp_ns)
-        if self._mcap is not None and stamp_ns - self._file_first_ns >= self.split_ns:
-            self._close_file()
-        if self._mcap is None:
-            self._open_file(stamp_ns)
-        cid = self._file_channels.get(topic)
-        if cid is None:
-            cid = self._register(topic)
+        cid = self._channel_at(topic, msgtype, stamp_ns)
         self._mcap.add_message(cid, log_time=stamp_ns, data=bytes(data), publish_time=stamp_ns)
         self._file_counts[topic] = self._file_counts.get(topic, 0) + 1
         st = self._file_stats
@@ -237,23 +225,12 @@ class BagWriter:
             raise BagError(f"{self.path}: write_block: expected one payload row per stamp, got {data.shape} for {stamps.shape}")
         if stamps.size and np.any(np.diff(stamps) < 0):
             raise BagError(f"{self.path}: write_block: stamps must be non-decreasing")
-        if self._closed:
-            raise BagError(f"{self.path}: bag is closed")
-        if topic not in self._topics:
-            self.add_topic(topic, msgtype)
         rec = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("log", "<u8"),
                         ("pub", "<u8"), ("data", "u1", (data.shape[1],))])
         i = 0
         n = stamps.size
         while i < n:
-            first = int(stamps[i])
-            if self._mcap is not None and first - self._file_first_ns >= self.split_ns:
-                self._close_file()
-            if self._mcap is None:
-                self._open_file(first)
-            cid = self._file_channels.get(topic)
-            if cid is None:
-                cid = self._register(topic)
+            cid = self._channel_at(topic, msgtype, int(stamps[i]))
             builder = self._mcap._Writer__chunk_builder  # mcap 1.6 (pinned): the open chunk
             room = max(1, (self.chunk_bytes - builder.count) // rec.itemsize + 1)
             j = min(n, i + room, int(np.searchsorted(stamps, self._file_first_ns + self.split_ns, side="left")))
@@ -275,6 +252,22 @@ class BagWriter:
             st["count"] += j - i
             self.message_count += j - i
             i = j
+
+    def _channel_at(self, topic: str, msgtype: str, stamp_ns: int) -> int:
+        """The channel id of ``topic`` in the file that takes a message stamped ``stamp_ns``
+        (rolling to a new file every ``split_seconds``, registering the topic where needed)."""
+        if self._closed:
+            raise BagError(f"{self.path}: bag is closed")
+        if self._worker_error is not None:
+            raise BagError(f"{self.path}: closing an MCAP file failed: {self._worker_error}")
+        if topic not in self._topics:
+            self.add_topic(topic, msgtype)
+        if self._mcap is not None and stamp_ns - self._file_first_ns >= self.split_ns:
+            self._close_file()
+        if self._mcap is None:
+            self._open_file(stamp_ns)
+        cid = self._file_channels.get(topic)
+        return cid if cid is not None else self._register(topic)
 
     def _append_records(self, builder: Any, cid: int, part: "np.ndarray") -> None:
         """Append pre-built message records to the open chunk and its message index; the same
