@@ -14,9 +14,11 @@ quick=0; [ "${1:-}" = "--quick" ] && quick=1
 log="$root/bench/last_run.log"
 : > "$log"
 echo "# bench/run_all.sh on $(hostname) ($(nproc) cores, $(uname -m)), $(date -u '+%Y-%m-%d %H:%M UTC'), load $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "figure | value | limit / alternative | ratio"
-echo "---|---|---|---"
-status=0
+echo "figure | value | limit / alternative | ratio | goal | met"
+echo "---|---|---|---|---|---"
+status_file=$(mktemp)
+echo 0 > "$status_file"
+rows() {
 for script in "$root"/bench/bench_*.py; do
     name=$(basename "$script")
     args=()
@@ -26,7 +28,7 @@ for script in "$root"/bench/bench_*.py; do
     echo "## $name (exit $rc)" >> "$log"
     echo "$out" >> "$log"
     echo "$out" | awk -F' [|] ' -v s="$name" 'NF >= 4 { printf "%s | %s | %s | %s\n", $1, $2, $3, $4 }'
-    [ $rc -eq 0 ] || { echo "$name | FAILED (exit $rc, see bench/last_run.log) | | "; status=1; }
+    [ $rc -eq 0 ] || { echo "$name | FAILED (exit $rc, see bench/last_run.log) | | "; echo 1 > "$status_file"; }
     if [ "$name" = bench_graph.py ] && chrt -f 1 true 2>/dev/null; then
         # the same with the control path (and the bare chain) under SCHED_FIFO: --rt-priority of run_session.sh
         out=$("$py" "$script" "${args[@]}" --rt-priority 20 2>>"$log")
@@ -34,7 +36,12 @@ for script in "$root"/bench/bench_*.py; do
         echo "## $name --rt-priority 20 (exit $rc)" >> "$log"
         echo "$out" >> "$log"
         echo "$out" | awk -F' [|] ' 'NF >= 4 && $1 !~ /^CPU/ { printf "%s | %s | %s | %s\n", $1, $2, $3, $4 }'
-        [ $rc -eq 0 ] || { echo "$name --rt-priority 20 | FAILED (exit $rc, see bench/last_run.log) | | "; status=1; }
+        [ $rc -eq 0 ] || { echo "$name --rt-priority 20 | FAILED (exit $rc, see bench/last_run.log) | | "; echo 1 > "$status_file"; }
     fi
 done
-exit $status
+}
+# the goal of each figure (the performance issue's) and whether this run meets it: bench/goals.py
+rows | "$py" "$root/bench/goals.py"
+status=$(cat "$status_file")
+rm -f "$status_file"
+exit "$status"
