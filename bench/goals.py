@@ -53,6 +53,8 @@ def main() -> int:
         if len(parts) < 4:
             print(line.rstrip("\n"))
             continue
+        if parts[0] == "figure":  # a script's own header row: run_all.sh prints the table's
+            continue
         row = (parts[0], parts[1], parts[2], parts[3])
         goal, met = judge(row)
         print(" | ".join([*row, goal, met]))

@@ -24,6 +24,7 @@ def test_goals_and_verdicts():
         "messages lost, 7 x 400 Hz = 2800 msg/s | 0 of 28000 | 0 | ok\n"
         "pi2_update | 108.87 us | 1000000 us (stride period) | 1.09e-04\n"
         "# a comment line\n"
+        "figure | value | limit | ratio\n"  # a script's own header: dropped
     )
     assert [r[-2:] for r in rows[:6]] == [
         ["<= 1.5 x bare and < 2 ms", "yes"],
@@ -33,4 +34,4 @@ def test_goals_and_verdicts():
         ["0", "yes"],
         ["—", ""],
     ]
-    assert rows[6] == ["# a comment line"]
+    assert rows[6:] == [["# a comment line"]]
