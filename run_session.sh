@@ -29,7 +29,8 @@ done
 case "$profile" in short|paper) ;; *) echo "run_session: --profile must be short or paper, not '$profile'" >&2; exit 2 ;; esac
 case "$plant" in sim|driver) ;; *) echo "run_session: --plant must be sim or driver, not '$plant'" >&2; exit 2 ;; esac
 case "$mode" in lockstep|realtime) ;; *) echo "run_session: --mode must be lockstep or realtime, not '$mode'" >&2; exit 2 ;; esac
-{ [[ "$rt" =~ ^[0-9]+$ ]] && [ "$rt" -le 98 ]; } || { echo "run_session: --rt-priority must be 0 (off) or a SCHED_FIFO priority 1..98, not '$rt'" >&2; exit 2; }
+{ [[ "$rt" =~ ^[0-9]{1,3}$ ]] && [ $((10#$rt)) -le 98 ]; } || { echo "run_session: --rt-priority must be 0 (off) or a SCHED_FIFO priority 1..98, not '$rt'" >&2; exit 2; }
+rt=$((10#$rt))  # "007" -> 7, as the nodes read it
 [[ "$seed" =~ ^[0-9]+$ ]] || { echo "run_session: --seed must be a non-negative integer, not '$seed'" >&2; exit 2; }
 if [ "$plant" = driver ] && [ "$mode" = lockstep ]; then
     # A board (or its emulator) runs on the wall clock: there is no lock-step with hardware.

@@ -13,7 +13,7 @@ from gait_common.config import ConfigError
 from gait_common.ros_params import RT_PRIORITY_ENV, apply_rt_priority
 
 
-@pytest.mark.parametrize("text", ["", "0", "  "])
+@pytest.mark.parametrize("text", ["", "0", "  ", "00"])
 def test_unset_or_zero_keeps_the_default_scheduler(text):
     assert apply_rt_priority({RT_PRIORITY_ENV: text}) is None
     assert apply_rt_priority({}) is None

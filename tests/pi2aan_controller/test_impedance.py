@@ -167,3 +167,12 @@ def test_torque_of_python_floats_is_a_float_of_the_same_formula():
     assert type(t) is float and t == 3.1606027941427883
     assert type(deadband(-3.0, 1.0)) is float and deadband(-3.0, 1.0) == -2.0
     assert deadband(0.0, 0.0) == 0.0 and impedance_torque(0.0, 0.5, 5.0, 0.0) == 0.0
+
+
+def test_applied_gain_refuses_a_kernel_width_that_leaves_a_phase_uncovered():
+    """P = 1 and μ = 200: at φ = 0 the one kernel (centre π) is exp(−100 π²) = 0, and (4) is 0/0.
+    The per-sample path gets a ValueError (the node drops the sample), never a NaN torque."""
+    c = kernel_centers(1)
+    with pytest.raises(ValueError, match="kernels vanish at phi = 0.0"):
+        applied_gain(0.0, np.array([0.3]), c, 200.0)
+    assert applied_gain(math.pi, np.array([0.3]), c, 200.0) == pytest.approx(0.3)

@@ -9,6 +9,7 @@ and a silent board end to end.
 from __future__ import annotations
 
 import math
+import os
 import subprocess
 import time
 
@@ -51,6 +52,10 @@ def test_help_and_bad_parameter(repo_root):
     assert out.returncode == 2 and "'use_sim_time'" in out.stderr, out.stderr
     out = subprocess.run([executable("board_emulator"), "--loss", "1.5"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "'loss' = 1.5" in out.stderr
+    # the board stand-in is on the control path: run_session.sh --rt-priority reaches it too
+    out = subprocess.run([executable("board_emulator")], capture_output=True, text=True, timeout=60,
+                         env={**os.environ, "PI2AAN_RT_PRIORITY": "high"})
+    assert out.returncode == 2 and "PI2AAN_RT_PRIORITY = 'high'" in out.stderr, out.stderr
 
 
 def test_driver_with_emulated_board(procs, repo_root):

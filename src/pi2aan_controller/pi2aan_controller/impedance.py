@@ -139,7 +139,11 @@ def applied_gain(
     matter, its size is capped for safety). Scalar, a few µs.
     """
     psi = kernels(float(phi), centers, mu, distance)
-    g = float(psi @ W_j) / float(psi.sum())
+    total = float(psi.sum())
+    if not total > 0.0:  # every ψ_i underflowed: μ is too large for P at this phase
+        raise ValueError(f"applied_gain: all {psi.size} kernels vanish at phi = {phi!r} (mu = {mu!r}): "
+                         "expected a kernel width mu that covers the cycle with P kernels")
+    g = float(psi @ W_j) / total
     if g_max is not None:
         g = min(max(g, -g_max), g_max)
     return g

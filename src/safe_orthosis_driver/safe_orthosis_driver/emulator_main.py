@@ -16,6 +16,7 @@ from typing import Any
 import yaml
 
 from gait_common.config import ConfigError, load_params_file
+from gait_common.realtime import apply_rt_priority
 
 from .config import EmulatorConfig
 
@@ -116,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         print(_usage())
         return 0
     try:
+        apply_rt_priority()  # run_session.sh --rt-priority: the board stand-in is on the control path
         cfg = parse_args(argv)
         from .emulator import BoardEmulator
 
