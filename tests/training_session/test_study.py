@@ -42,6 +42,15 @@ def test_subject_bag_holds_the_closed_loop_learning_trajectory(tmp_path):
     got = [w for _, w, _ in data.landscapes]
     assert len(got) == len(expect) > 2
     assert max(float(np.max(np.abs(a - b))) for a, b in zip(got, expect)) == 0.0
+    # every sample is in the bag once, and the block writes keep each MCAP file to its own time
+    # range (the files do not overlap), as one write per sample would
+    assert data.t.size == loop.samples and np.all(np.diff(data.t) > 0)
+    import yaml
+
+    files = yaml.safe_load((tmp_path / "s0" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["files"]
+    spans = [(f["starting_time"]["nanoseconds_since_epoch"], f["starting_time"]["nanoseconds_since_epoch"]
+              + f["duration"]["nanoseconds"]) for f in files]
+    assert len(spans) >= 2 and all(a_end < b_start for (_, a_end), (b_start, _) in zip(spans, spans[1:])), spans
 
 
 def test_existing_output_refused(tmp_path):

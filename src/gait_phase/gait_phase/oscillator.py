@@ -92,22 +92,36 @@ class AdaptiveOscillatorPool:
         """Advance one forward-Euler step of length dt with input theta (rad); returns the phase advance of phi_1."""
         phis = self._phi
         alphas = self._alpha
-        sin_phi = [math.sin(p) for p in phis]
-        cos_phi = [math.cos(p) for p in phis]
-        f = theta - (self.alpha0 + sum([a * s for a, s in zip(alphas, sin_phi)]))
-        scale = max(sum(alphas), self.amplitude_floor)
-        g = f / scale
+        sin, cos = math.sin, math.cos
+        sin_phi = [sin(x) for x in phis]
+        predicted = 0.0  # sum_i alpha_i sin(phi_i)
+        amplitude = 0.0  # sum_i alpha_i
+        for a, s in zip(alphas, sin_phi):
+            predicted += a * s
+            amplitude += a
+        f = theta - (self.alpha0 + predicted)
+        g = f / (amplitude if amplitude > self.amplitude_floor else self.amplitude_floor)
         omega = self.omega
         kphi = self.nu_phi * g
-        dphi = [(i * omega + kphi * c) * dt for i, c in zip(self._i, cos_phi)]
-        domega = self.nu_omega * g * cos_phi[0] * dt
         ef = self.eta * f * dt
-        # Amplitudes stay non-negative: a negative alpha_i is the same model with phi_i + pi,
-        # and would flip the sign of the phase coupling.
-        self._alpha = [max(a + ef * s, 0.0) for a, s in zip(alphas, sin_phi)]
+        new_phi: list[float] = []
+        new_alpha: list[float] = []
+        dphi1 = cos_phi1 = 0.0
+        for i, x, a, s in zip(self._i, phis, alphas, sin_phi):
+            c = cos(x)
+            d = (i * omega + kphi * c) * dt
+            if i == 1.0:
+                dphi1, cos_phi1 = d, c
+            new_phi.append((x + d) % TWO_PI)
+            a = a + ef * s
+            # Amplitudes stay non-negative: a negative alpha_i is the same model with phi_i + pi,
+            # and would flip the sign of the phase coupling.
+            new_alpha.append(0.0 if a < 0.0 else a)
+        self._alpha = new_alpha
         self.alpha0 += ef
-        self._phi = [(p + d) % TWO_PI for p, d in zip(phis, dphi)]
-        self.phase += dphi[0]
-        self.omega = min(max(omega + domega, self.omega_min), self.omega_max)
+        self._phi = new_phi
+        self.phase += dphi1
+        w = omega + self.nu_omega * g * cos_phi1 * dt
+        self.omega = self.omega_min if w < self.omega_min else (self.omega_max if w > self.omega_max else w)
         self.error = f
-        return dphi[0]
+        return dphi1

@@ -43,6 +43,7 @@ LEARNERS: tuple[tuple[str, str, dict], ...] = (
 )
 
 ROOT_CONFIG = Path(__file__).resolve().parents[3] / "config"
+JS_BLOCK = 2000  # joint states per block write: 20 s at 100 Hz
 
 
 @dataclass(frozen=True)
@@ -89,18 +90,28 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
         w.add_topic("/pi2aan/mode", "std_msgs/msg/String", latched=True)
         loop = ClosedLoop(cfg, seed=seed)
         w.write_msg("/session/plan", String(data=loop.plan.to_json()), 0)
-        # The 100 Hz joint states are most of the bag: they are buffered and written as blocks
-        # (cdr.joint_state_payloads + BagWriter.write_block), flushed before any other message,
-        # so the bag holds the same messages in the same order as one write per sample.
+        # The 100 Hz joint states are most of the bag: they are buffered and written as blocks of
+        # up to JS_BLOCK samples (cdr.joint_state_payloads + BagWriter.write_block). The other
+        # messages are written as they happen, so within an MCAP file the topics interleave out of
+        # stamp order; readers order by log time (rosbags sorts each chunk and merges the chunks).
+        # Before a message that opens the next file the buffer is written, so that every file
+        # holds exactly the messages of its time range, as with one write per sample.
         js: tuple[list[int], list[float], list[float], list[float]] = ([], [], [], [])
         ns_, pos_, vel_, eff_ = (x.append for x in js)
 
         def flush() -> None:
             if js[0]:
-                w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", np.array(js[0], dtype=np.int64),
-                              joint_state_payloads(np.array(js[0], dtype=np.int64), np.array(js[1]), np.array(js[2]), np.array(js[3])))
+                stamps = np.array(js[0], dtype=np.int64)
+                w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", stamps,
+                              joint_state_payloads(stamps, np.array(js[1]), np.array(js[2]), np.array(js[3])))
                 for x in js:
                     x.clear()
+
+        def write(topic: str, msg: Any, ns: int) -> None:
+            first = w.open_file_first_ns
+            if first is not None and ns - first >= w.split_ns:
+                flush()  # this message opens the next file: the buffered samples belong to this one
+            w.write_msg(topic, msg, ns)
 
         written_events = 0
         state = {"bout": False, "target": False}
@@ -112,37 +123,35 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
             ns = round(k * 1e9 / rate)  # = loop.stamp_ns(k)
             if bout is not state["bout"]:
                 state["bout"] = bout
-                flush()
-                w.write_msg("/session/state", String(data=bout.label if bout is not None else "rest"), ns)
+                write("/session/state", String(data=bout.label if bout is not None else "rest"), ns)
             if not state["target"] and loop.target_done:
                 state["target"] = True
-                flush()
                 d = np.radians(loop.impedance.target.samples_deg)
-                w.write_msg("/session/target_trajectory",
+                write("/session/target_trajectory",
                             F64MA(layout=Layout(dim=[Dim(label="cycle", size=d.size, stride=d.size)], data_offset=0),
                                   data=d.astype(float)), ns)
             if s.heel_strikes:
-                flush()
                 for h in s.heel_strikes:
                     hns = round(h * 1e9)
-                    w.write_msg("/orthosis/heel_strike", Header(stamp=stamp(hns), frame_id="ankle"), hns)
+                    write("/orthosis/heel_strike", Header(stamp=stamp(hns), frame_id="ankle"), hns)
             ns_(ns)
             pos_(s.angle_rad)
             vel_(s.velocity_rad_s)
             eff_(s.torque_nm)
-            if len(loop.events) > written_events:
+            if len(js[0]) >= JS_BLOCK:
                 flush()
+            if len(loop.events) > written_events:
                 for e in loop.events[written_events:]:
                     if e.kind == "landscape":
                         wv, g = e.value
                         data = np.concatenate([wv, g]).astype(float)
-                        w.write_msg("/pi2aan/landscape", F64MA(layout=Layout(dim=[
+                        write("/pi2aan/landscape", F64MA(layout=Layout(dim=[
                             Dim(label="w", size=len(wv), stride=data.size), Dim(label="g_centers", size=len(g), stride=len(g))],
                             data_offset=0), data=data), ns)
                     elif e.kind == "J":
-                        w.write_msg("/pi2aan/epoch_cost", Float64(data=float(e.value)), ns)
+                        write("/pi2aan/epoch_cost", Float64(data=float(e.value)), ns)
                     elif e.kind == "mode":
-                        w.write_msg("/pi2aan/mode", String(data=str(e.value)), ns)
+                        write("/pi2aan/mode", String(data=str(e.value)), ns)
                 written_events = len(loop.events)
             if bout is not None and bout.assist:
                 counts["samples_T"] += 1
