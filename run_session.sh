@@ -74,8 +74,8 @@ pi2aan_learner:
   ros__parameters: {use_sim_time: $use_sim_time, seed: $seed}
 session_recorder:
   ros__parameters: {use_sim_time: $use_sim_time, output_dir: "$(dirname "$out")", session_name: "$(basename "$out")"}
-session_manager:
-  ros__parameters: {use_sim_time: $use_sim_time, profile: $profile}
+session_manager:             # ends the session once the recorder has the last sample
+  ros__parameters: {use_sim_time: $use_sim_time, profile: $profile, followers: session_recorder}
 orthosis_driver:
   ros__parameters: {use_sim_time: false}
 board_emulator:
@@ -107,7 +107,7 @@ stop_all() {
     local i
     for i in "${!pids[@]}"; do
         kill -INT "${pids[$i]}" 2>/dev/null || true
-        for _ in $(seq 30); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done
+        for _ in $(seq 100); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done  # the recorder drains its queue first
     done
     for i in "${!pids[@]}"; do kill -KILL "${pids[$i]}" 2>/dev/null || true; done
 }

@@ -67,7 +67,7 @@ def start_graph(tmp: Path, profile: dict, group: ProcessGroup) -> dict:
         "impedance_controller": {"use_sim_time": False, "wait_for_policy": True, "policy_timeout_s": 0.5},
         "pi2aan_learner": {"use_sim_time": True, "seed": SEED, **LEARNER},
         "session_recorder": {"use_sim_time": True, "output_dir": str(tmp), "session_name": "bag"},
-        "session_manager": {"use_sim_time": True, "profile": "short", "short": profile},
+        "session_manager": {"use_sim_time": True, "profile": "short", "short": profile, "followers": "session_recorder"},
     })
     return {exe: group.start(exe, "--ros-args", "--params-file", str(CONFIG / cfg), "--params-file", str(overlay),
                              log_dir=tmp / "logs") for exe, cfg in NODES}

@@ -7,7 +7,10 @@ arbitrarily far behind, and a reliable KEEP_LAST queue silently overwrites what 
 (measured on this machine: a loaded run lost three quarters of the samples in the bag). So such a
 *follower* publishes, on ``/lockstep/progress`` (std_msgs/Header, ``frame_id`` = its node name),
 the stamp of the newest sample it has handled, and the simulator does not step more than
-``max_lag_s`` of sample time ahead of the slowest follower. The lag bound is far below the
+``max_lag_s`` of sample time ahead of the slowest follower. Before the first sample a follower says
+"ready" (stamp 0) once it is matched with the publishers of the per-sample topics, and the
+simulator starts only when every follower has; at the end it holds at the end of the plan, and the
+session manager waits until the followers have reported the last sample. The lag bound is far below the
 per-sample QoS depth (gait_common.messages.SAMPLE_QOS), so nothing is lost, and the followers
 never touch the learning trajectory, so determinism is unaffected.
 """
@@ -34,11 +37,31 @@ class ProgressReporter:
         self.pub = node.create_publisher(Header, PROGRESS_TOPIC, EVENT_QOS)
         self.every = max(1, int(every))
         self.count = 0
+        self.last: Any = None  # newest stamp handled and not yet reported
 
     def processed(self, stamp: Any) -> None:
         self.count += 1
+        self.last = stamp
         if self.count % self.every == 0:
             self.pub.publish(self._Header(stamp=stamp, frame_id=self.name))
+            self.last = None
+
+    def flush(self, ready: bool = True) -> None:
+        """Call from a wall-clock timer. Before the first sample: say "ready" (stamp 0) while
+        ``ready`` holds, so that the plant starts only once this follower can see every per-sample
+        topic. After it: report the newest stamp if it has not been (when the plant holds at the
+        end of a session, the last few samples are reported too)."""
+        if self.count == 0:
+            if ready:
+                self.pub.publish(self._Header(frame_id=self.name))
+        elif self.last is not None:
+            self.pub.publish(self._Header(stamp=self.last, frame_id=self.name))
+            self.last = None
+
+    @staticmethod
+    def all_ready(gate: "FollowerGate") -> bool:
+        """Has every follower of ``gate`` said ready (or reported a sample)?"""
+        return all(f in gate.progress for f in gate.followers)
 
 
 class FollowerGate:

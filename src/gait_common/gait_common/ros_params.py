@@ -8,7 +8,10 @@ validate. A bad value raises :class:`gait_common.config.ConfigError`, and
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
+import time
 from typing import Any, Callable, TypeVar
 
 import rclpy
@@ -104,12 +107,31 @@ def publish_diagnostics(node: Node, publisher, statuses: list[DiagnosticStatus])
 N = TypeVar("N", bound=Node)
 
 
-def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executor: str = "single", usage: str = "") -> int:
+def _drain(ex: Any, limit_s: float, quiet_s: float = 0.25, poll_s: float = 0.05) -> None:
+    """Run callbacks until none has run for ``quiet_s`` (a spin_once that waits its whole timeout
+    ran nothing), or ``limit_s`` have passed."""
+    end = time.monotonic() + limit_s
+    quiet_since = time.monotonic()
+    while True:
+        now = time.monotonic()
+        if now >= end or now - quiet_since >= quiet_s:
+            return
+        ex.spin_once(timeout_sec=poll_s)
+        if time.monotonic() - now < 0.9 * poll_s:
+            quiet_since = time.monotonic()
+
+
+def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executor: str = "single", usage: str = "",
+             drain_s: float = 0.0) -> int:
     """Initialise rclpy, build the node, spin until Ctrl-C/SIGTERM; exit 2 on a bad parameter.
 
     ``executor`` is "single" (SingleThreadedExecutor) or "events" (the
     EventsExecutor, which halves CPU on this machine). With ``usage``, ``-h``/``--help`` prints it
     and returns 0 without starting ROS (colcon's test and users call every executable so).
+
+    With ``drain_s`` > 0 (events executor), SIGINT/SIGTERM do not stop at once: the node first
+    handles what has already arrived (until nothing has come for 0.25 s, at most ``drain_s``), so a
+    recorder stopped right after the rest of the graph keeps the messages still queued for it.
     """
     argv = list(args if args is not None else sys.argv)
     if usage and any(a in ("-h", "--help") for a in argv[1:]):
@@ -120,7 +142,15 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr, flush=True)
         return 2
-    rclpy.init(args=args if args is not None else sys.argv)
+    stop = threading.Event()
+    if drain_s > 0.0:
+        from rclpy.signals import SignalHandlerOptions
+
+        rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: stop.set())
+    else:
+        rclpy.init(args=args if args is not None else sys.argv)
     node = None
     code = 0
     try:
@@ -132,8 +162,10 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
             ex.add_node(node)
             # EventsExecutor.spin() of the Jazzy wheels busy-loops without running callbacks
             # (seen on this machine, rclpy 7.1.6); spin_once in a loop works and keeps its CPU saving.
-            while rclpy.ok():
-                ex.spin_once(timeout_sec=0.5)
+            while rclpy.ok() and not stop.is_set():
+                ex.spin_once(timeout_sec=0.2 if drain_s > 0.0 else 0.5)
+            if stop.is_set():
+                _drain(ex, drain_s)
         else:
             ex = SingleThreadedExecutor()
             ex.add_node(node)

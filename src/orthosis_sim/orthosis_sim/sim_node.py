@@ -54,7 +54,7 @@ def _make_node():
     from std_msgs.msg import Float64MultiArray, Header, String
     from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 
-    from gait_common.lockstep import PROGRESS_TOPIC, FollowerGate
+    from gait_common.lockstep import PROGRESS_TOPIC, FollowerGate, ProgressReporter
     from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_state, joint_values, stamp_ns
     from gait_common.ros_params import declare_config, diagnostic_status, publish_diagnostics
 
@@ -85,6 +85,7 @@ def _make_node():
             self.held_since = 0.0
             self.plan: Plan | None = None
             self.started = False
+            self.plan_over = False         # lock-step: the plan has ended, the sim holds
             self.t0_ns = 0                 # session-clock time of sample 0
             self.k = 0                     # index of the last published sample
             self.sample_ns = -1            # its stamp
@@ -108,6 +109,8 @@ def _make_node():
                 return
             if self.cfg.wait_for_plan and self.plan is None:
                 return
+            if self.cfg.lockstep and not ProgressReporter.all_ready(self.gate):
+                return  # a follower (the recorder) is not yet matched with every per-sample topic
             self.started = True
             self.start_timer.cancel()
             if self.cfg.lockstep:
@@ -175,6 +178,14 @@ def _make_node():
             self.waiting = False
             k = self.k + 1
             t_next = (self.t0_ns + round(k * 1e9 / self.rate)) * 1e-9
+            if self.cfg.lockstep and self.plan is not None and t_next >= self.plan.end:
+                # The session is over: hold, so that every node (the recorder last) finishes the
+                # samples it has, and tell the sim-time nodes that the plan's end has come.
+                if not self.plan_over:
+                    self.plan_over = True
+                    self.pub_clock.publish(Clock(clock=to_time(self.t0_ns + round(k * 1e9 / self.rate))))
+                    self.get_logger().info(f"end of the plan at t = {t_next:.3f} s: holding after {self.k + 1} samples")
+                return
             # the plan sets walking for the next sample before it is computed
             self.sim.set_walking(self.walking_at(t_next))
             s = self.sim.step(tau)
@@ -249,6 +260,7 @@ def _make_node():
             values.update(
                 rejected=rejected,
                 mode="lockstep" if self.cfg.lockstep else "realtime",
+                plan_over=self.plan_over,
                 started=self.started,
                 walking=getattr(self, "walking", False),
                 sim_time=f"{self.sample_ns * 1e-9:.3f}" if self.started else "",

@@ -139,7 +139,7 @@ def applied_gain(
     matter, its size is capped for safety). Scalar, a few µs.
     """
     psi = kernels(float(phi), centers, mu, distance)
-    total = float(psi.sum())
+    total = float(np.add.reduce(psi))  # = psi.sum(), without its Python wrapper
     if not total > 0.0:  # every ψ_i underflowed: μ is too large for P at this phase
         raise ValueError(f"applied_gain: all {psi.size} kernels vanish at phi = {phi!r} (mu = {mu!r}): "
                          "expected a kernel width mu that covers the cycle with P kernels")

@@ -70,6 +70,10 @@ class SessionConfig(Config):
     target_amplitude_deg: float = param(5.0, lo=0.0, hi=20.0, doc="Gaussian added to the baseline (Sec. III-A)", unit="deg")
     target_width_frac: float = param(0.07, lo=0.0, hi=0.5, lo_open=True, doc="Gaussian s.d. as a fraction of the cycle (NOTES 15)")
     target_samples: int = param(200, lo=10, hi=2000, doc="samples of θ_d over the cycle on /session/target_trajectory")
+    followers: str = param(
+        "", doc="comma-separated nodes (/lockstep/progress) that must have handled the last sample before the manager ends the session"
+    )
+    follower_timeout_s: float = param(10.0, lo=0.0, hi=600.0, doc="wall time to wait for the followers at the end", unit="s")
 
 
 def make_plan(profile: ProfileConfig, t0: float = 0.0, name: str = "") -> Plan:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+import time
 from typing import Any
 
 USAGE = """usage: session_recorder [--help] [--ros-args --params-file config/session.yaml -p name:=value ...]
@@ -25,6 +26,12 @@ parameters (section session_recorder:):
   topics (string array, empty = the contract's), split_seconds (float, 1.0, in [0.05, 60]),
   queue_depth (int, 5000), discovery_period_s (float, 0.5), fsync (bool, true), use_sim_time
 """
+
+
+#: per-sample topics of the control path: the recorder says ready (gait_common.lockstep) once
+#: it is matched with a publisher of each, so that a lock-step session does not start without them
+CONTROL_PATH_TOPICS = ("/orthosis/joint_states", "/gait/phase", "/orthosis/torque_command")
+READY_TIMEOUT_S = 10.0
 
 
 def _msg_class(msgtype: str) -> Any:
@@ -60,6 +67,7 @@ def _rosbags_qos(profile: Any) -> Any:
 
 
 def _make_node():  # noqa: C901 - one closure-free class, kept together
+    from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -95,6 +103,9 @@ def _make_node():  # noqa: C901 - one closure-free class, kept together
             self.counts: dict[str, int] = {}
             self.write_errors = 0
             self._progress = ProgressReporter(self)  # lock-step flow control (gait_common.lockstep)
+            # wall clock: sim time stands still before the start and once the plant holds at the end
+            self._started_at = time.monotonic()
+            self.create_timer(0.2, lambda: self._progress.flush(self._ready()), clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._subs: dict[str, Any] = {}
             self._pending: list[TopicSpec] = []
             for spec in self.specs:
@@ -139,6 +150,20 @@ def _make_node():  # noqa: C901 - one closure-free class, kept together
                 self._on_message(topic, msgtype, data)
 
             self._subs[topic] = self.create_subscription(cls, topic, cb, qos, raw=True)
+
+        def _ready(self) -> bool:
+            """Matched with a publisher of each control-path topic it records (lock-step start-up:
+            the simulator waits for this), or READY_TIMEOUT_S after start, whatever is missing."""
+            subs = [self._subs[t] for t in CONTROL_PATH_TOPICS if t in self._subs]
+            if all(sub.get_publisher_count() > 0 for sub in subs):
+                return True
+            if time.monotonic() - self._started_at > READY_TIMEOUT_S:
+                if not getattr(self, "_ready_warned", False):
+                    self._ready_warned = True
+                    missing = [t for t in CONTROL_PATH_TOPICS if t in self._subs and self._subs[t].get_publisher_count() == 0]
+                    self.get_logger().warning(f"no publisher of {', '.join(missing)} after {READY_TIMEOUT_S} s: ready anyway")
+                return True
+            return False
 
         def _on_message(self, topic: str, msgtype: str, data: bytes) -> None:
             try:
@@ -212,7 +237,9 @@ def main(argv: list[str] | None = None) -> int:
     from gait_common.ros_params import run_node
 
     # run_node treats a signal that lands while the executor builds its wait set as a clean stop.
-    return run_node(_make_node, args, executor="events")
+    # The recorder is stopped last (run_session.sh): it first writes what is still queued for it,
+    # for up to 2 s, then closes the bag.
+    return run_node(_make_node, args, executor="events", drain_s=2.0)
 
 
 if __name__ == "__main__":

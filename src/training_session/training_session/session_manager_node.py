@@ -11,6 +11,7 @@ t = 0 of the simulator's clock; in real time `start_delay_s` after the manager s
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -19,7 +20,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension, String
 
-from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_values, stamp_s
+from gait_common.lockstep import PROGRESS_TOPIC, FollowerGate
+from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_values, stamp_ns, stamp_s
 from gait_common.ros_params import declare_config, diagnostic_status, publish_diagnostics, run_node
 
 from .baseline import BaselineCollector
@@ -66,6 +68,13 @@ class SessionManagerNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, "/orthosis/joint_states", self.on_joint_states, SAMPLE_QOS)
         self.create_subscription(Header, "/orthosis/heel_strike", self.on_heel_strike, EVENT_QOS)
+        # The end of the session waits for the followers (the recorder) to have handled the last
+        # sample: the nodes are stopped right after the manager exits, and what a stopped
+        # publisher had not yet delivered would be missing from the bag.
+        self.followers = FollowerGate([f.strip() for f in self.cfg.followers.split(",") if f.strip()], 0.0)
+        self.create_subscription(Header, PROGRESS_TOPIC, self.followers.on_progress, EVENT_QOS)
+        self.last_sample_ns = -1
+        self.done_since: float | None = None
         self.pub_plan.publish(String(data=self.plan.to_json()))
         self.get_logger().info(
             f"profile {self.cfg.profile}: {len(self.plan.bouts)} bouts from t = {self.plan.start:.1f} s to {self.plan.end:.1f} s"
@@ -86,6 +95,7 @@ class SessionManagerNode(Node):
         except ValueError:
             return  # the nodes on the control path count these; the baseline just skips them
         t = stamp_s(msg.header.stamp)
+        self.last_sample_ns = max(self.last_sample_ns, stamp_ns(msg.header.stamp))
         self.collector.add_sample(t, theta)
         if not self.target_done and t >= self.collector.end + TARGET_MARGIN_S:
             self.target_done = True
@@ -114,10 +124,20 @@ class SessionManagerNode(Node):
             self.get_logger().info(f"t = {t:.1f} s: {state}")
         if state == "done" and not self.finished:
             self.finished = True
-            # Let the latched "done" reach the recorder before the process ends.
-            self.create_timer(0.5, self.exit_ok, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.done_since = time.monotonic()
+            # Let the latched "done" reach the recorder, and the followers catch up, before the end.
+            self.create_timer(0.1, self.exit_when_followers_done, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
-    def exit_ok(self) -> None:
+    def exit_when_followers_done(self) -> None:
+        waited = time.monotonic() - (self.done_since or time.monotonic())
+        if waited < 0.5:
+            return
+        behind = [f for f in self.followers.followers if self.followers.progress.get(f, -1) < self.last_sample_ns]
+        if behind and waited < self.cfg.follower_timeout_s:
+            return
+        if behind:
+            self.get_logger().warning(f"ending the session although {', '.join(behind)} has not reported the last sample "
+                                      f"within {self.cfg.follower_timeout_s} s")
         raise SystemExit(0)
 
     def publish_diagnostics(self) -> None:

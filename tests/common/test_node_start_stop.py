@@ -1,5 +1,5 @@
-"""gait_common.ros_params.apply_rt_priority: PI2AAN_RT_PRIORITY puts a node under SCHED_FIFO, or
-refuses clearly; it never silently leaves a requested real-time control path best-effort."""
+"""gait_common.ros_params start/stop: PI2AAN_RT_PRIORITY puts a node under SCHED_FIFO or refuses
+clearly (never a silently best-effort "real-time" path); a draining stop handles what is queued."""
 
 from __future__ import annotations
 
@@ -71,3 +71,29 @@ def test_a_node_started_with_the_variable_runs_under_sched_fifo(procs):
         return
     assert policies == {os.SCHED_FIFO} and len(threads) > 3, (policies, len(threads))
     assert prios == {7}, prios
+
+
+def test_drain_runs_callbacks_until_quiet_or_the_limit():
+    """run_node's stop with drain_s: queued work is handled, then it returns once nothing has run
+    for quiet_s; a stream that never stops is cut at the limit."""
+    import time
+
+    from gait_common.ros_params import _drain
+
+    class Fake:
+        def __init__(self, busy: int) -> None:
+            self.busy, self.calls = busy, 0
+
+        def spin_once(self, timeout_sec: float) -> None:
+            self.calls += 1
+            if self.calls > self.busy:
+                time.sleep(timeout_sec)  # nothing ready: waits its whole timeout
+
+    backlog = Fake(busy=200)
+    t0 = time.monotonic()
+    _drain(backlog, limit_s=5.0, quiet_s=0.1, poll_s=0.02)
+    assert backlog.calls >= 200 and time.monotonic() - t0 < 1.0
+    endless = Fake(busy=10**9)
+    t0 = time.monotonic()
+    _drain(endless, limit_s=0.3, quiet_s=0.1, poll_s=0.02)
+    assert 0.3 <= time.monotonic() - t0 < 0.6
