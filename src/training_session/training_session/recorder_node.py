@@ -105,7 +105,8 @@ def _make_node():  # noqa: C901 - one closure-free class, kept together
             self._progress = ProgressReporter(self)  # lock-step flow control (gait_common.lockstep)
             # wall clock: sim time stands still before the start and once the plant holds at the end
             self._started_at = time.monotonic()
-            self.create_timer(0.2, lambda: self._progress.flush(self._ready()), clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(0.2, lambda: self._progress.flush(self._progress.count == 0 and self._ready()),
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._subs: dict[str, Any] = {}
             self._pending: list[TopicSpec] = []
             for spec in self.specs:
