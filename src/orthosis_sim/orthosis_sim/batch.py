@@ -18,7 +18,7 @@ from typing import Sequence
 import numpy as np
 
 from .human import Subject
-from .simulation import _K_TABLE, SensorSample, SimConfig, Simulation
+from .simulation import _K_TABLE, SensorSample, SimConfig, Simulation, _pop_until
 
 __all__ = ["BatchSample", "BatchSimulation"]
 
@@ -213,17 +213,9 @@ class BatchSimulation:
         for j in due.tolist():
             sim = self.sims[j]
             if sim._events_hs and sim._events_hs[0] <= t:
-                hs[j] = _pop(sim._events_hs, t)
+                hs[j] = _pop_until(sim._events_hs, t)
             if sim._events_to and sim._events_to[0] <= t:
-                to[j] = _pop(sim._events_to, t)
+                to[j] = _pop_until(sim._events_to, t)
             self._sync_events(j)
         return BatchSample(t, a, self._vel, z[:, 2] + noise[:, 2], heel, toe, hs, to, phase, th_int, ins.copy(), theta)
 
-
-def _pop(events: list[float], t: float) -> tuple[float, ...]:
-    n = 0
-    while n < len(events) and events[n] <= t:
-        n += 1
-    out = tuple(events[:n])
-    del events[:n]
-    return out
