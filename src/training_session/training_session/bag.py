@@ -35,6 +35,7 @@ __all__ = [
     "BagError",
     "BagWriter",
     "BagReader",
+    "bag_files",
     "RecoverReport",
     "latched_qos",
     "open_bag",
@@ -47,6 +48,7 @@ __all__ = [
 METADATA = "metadata.yaml"
 VERSION = 9
 _MAGIC = b"\x89MCAP0\r\n"
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when PyYAML has it: a long bag lists thousands of files
 
 
 class BagError(RuntimeError):
@@ -748,8 +750,9 @@ class BagReader:
         self.close()
 
 
-def open_bag(path: str | Path) -> BagReader:
-    """Open a bag directory with rosbags' reader; a bad bag raises one BagError naming the file."""
+def bag_files(path: str | Path) -> list[Path]:
+    """The MCAP files of a bag directory as its metadata.yaml lists them, each checked to exist and to
+    start and end with the MCAP magic; a bad bag raises one BagError naming the file."""
     path = Path(path)
     if not path.exists():
         raise BagError(f"{path}: no such bag")
@@ -760,14 +763,14 @@ def open_bag(path: str | Path) -> BagReader:
         hint = f"; it has .mcap files: run pi2aan-bag-recover {path}" if any(path.glob("*.mcap")) else ""
         raise BagError(f"{meta}: missing, {path} is not a rosbag2 bag{hint}")
     try:
-        data = yaml.safe_load(meta.read_text())
+        data = yaml.load(meta.read_text(), Loader=_YAML_LOADER)
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
         raise BagError(f"{meta}: not valid YAML ({exc.__class__.__name__})") from None
     if not isinstance(data, dict) or "rosbag2_bagfile_information" not in data:
         raise BagError(f"{meta}: not rosbag2 metadata (no 'rosbag2_bagfile_information')")
     files = data["rosbag2_bagfile_information"].get("relative_file_paths") or []
-    for rel in files if isinstance(files, list) else []:
-        fp = path / str(rel)
+    paths = [path / str(rel) for rel in (files if isinstance(files, list) else [])]
+    for fp in paths:
         if not fp.is_file():
             raise BagError(f"{fp}: listed in metadata.yaml but missing")
         with open(fp, "rb") as fh:
@@ -778,6 +781,13 @@ def open_bag(path: str | Path) -> BagReader:
             raise BagError(f"{fp}: not an MCAP file (bad magic)")
         if tail != _MAGIC:
             raise BagError(f"{fp}: truncated MCAP file; if the recorder was killed, run: pi2aan-bag-recover {path}")
+    return paths
+
+
+def open_bag(path: str | Path) -> BagReader:
+    """Open a bag directory with rosbags' reader; a bad bag raises one BagError naming the file."""
+    path = Path(path)
+    bag_files(path)
     from rosbags.rosbag2 import Reader
 
     try:
