@@ -150,6 +150,26 @@ def test_first_sample_is_t0_and_times_are_k_over_rate():
     assert [x.t for x in s] == [k / 200.0 for k in range(1, 6)]
 
 
+def test_motor_noise_is_the_ornstein_uhlenbeck_recursion_of_lfilter():
+    """m_k = ρ m_{k−1} + c n_k across noise blocks, bit for bit what scipy.signal.lfilter gives."""
+    import copy
+
+    from scipy.signal import lfilter
+
+    sim = Simulation(SimConfig(), None, 7)
+    rng = copy.deepcopy(sim._r_noise)
+    last = sim._motor_last = 0.25
+    for _ in range(3):
+        sim._refill_noise()
+        z = rng.standard_normal((len(sim._noise), 3))
+        want = lfilter([sim._ou_in], [1.0, -sim._ou_rho], z[:, 0], zi=[sim._ou_rho * last])[0]
+        assert sim._noise == want.tolist()
+        assert sim._noise_angle == (sim._angle_sd * z[:, 1]).tolist()
+        last = float(want[-1])
+    # worked value: one step from m = 0.25 with n = 0 is ρ·0.25
+    assert sim._ou_rho * 0.25 + sim._ou_in * 0.0 == pytest.approx(0.25 * math.exp(-sim.dt / sim.subject.motor_noise_tc_s))
+
+
 def test_encoder_quantisation_and_sensor_noise():
     cfg = SimConfig(encoder_counts_per_rev=4000, angle_noise_deg=0.0)
     sim = Simulation(cfg, seed=1)

@@ -193,7 +193,7 @@ class BatchSimulation:
         if self._noise_i >= self._noise.shape[1]:
             for sim in self.sims:
                 sim._refill_noise()
-            self._noise = np.stack([sim._noise_arr for sim in self.sims])
+            self._noise = np.stack([np.array([sim._noise, sim._noise_angle, sim._noise_torque]).T for sim in self.sims])
             self._noise_i = 0
         noise = self._noise[:, self._noise_i]
         self._noise_i += 1

@@ -255,14 +255,21 @@ class Simulation:
 
     # ---- internals ---------------------------------------------------------------------------
     def _refill_noise(self) -> None:
-        from scipy.signal import lfilter
-
         z = self._r_noise.standard_normal((_NOISE_BLOCK, 3))
-        # motor noise: Ornstein–Uhlenbeck at the sample rate, m_k = ρ m_{k−1} + c n_k
-        m = lfilter([self._ou_in], [1.0, -self._ou_rho], z[:, 0], zi=[self._ou_rho * self._motor_last])[0]
-        self._motor_last = float(m[-1])
-        self._noise_arr = np.stack([m, self._angle_sd * z[:, 1], self._torque_sd * z[:, 2]], axis=1)
-        self._noise = self._noise_arr.tolist()
+        # motor noise: Ornstein–Uhlenbeck at the sample rate, m_k = ρ m_{k−1} + c n_k. A plain
+        # loop (0.1 µs a sample) gives bit for bit what scipy.signal.lfilter gives, without
+        # importing scipy.signal (about half a second at every start of the node and of a study worker).
+        c, rho, y = self._ou_in, self._ou_rho, self._motor_last
+        m = []
+        add = m.append
+        for x in z[:, 0].tolist():
+            y = c * x + rho * y
+            add(y)
+        self._motor_last = y
+        # per sample: motor noise torque, angle noise, torque noise (flat lists: cheapest to index)
+        self._noise = m
+        self._noise_angle = (self._angle_sd * z[:, 1]).tolist()
+        self._noise_torque = (self._torque_sd * z[:, 2]).tolist()
         self._noise_i = 0
 
     def _new_stride(self, t0: float) -> _Stride:
@@ -371,10 +378,10 @@ class Simulation:
         # noise block: (motor noise torque, angle noise, torque noise)
         if self._noise_i >= len(self._noise):
             self._refill_noise()
-        noise = self._noise[self._noise_i]
-        self._noise_i += 1
-        self._motor = noise[0]
-        a = theta + noise[1]
+        i = self._noise_i
+        self._noise_i = i + 1
+        self._motor = self._noise[i]
+        a = theta + self._noise_angle[i]
         if self._q:
             a = round(a / self._q) * self._q
         if self._q_prev is None:
@@ -386,7 +393,7 @@ class Simulation:
         hs = _pop_until(ev, t) if ev and ev[0] <= t else ()
         ev = self._events_to
         to = _pop_until(ev, t) if ev and ev[0] <= t else ()
-        return SensorSample(t, a, self._vel, z[2] + noise[2], heel, toe, hs, to, phase, th_int, walking, theta)
+        return SensorSample(t, a, self._vel, z[2] + self._noise_torque[i], heel, toe, hs, to, phase, th_int, walking, theta)
 
 
 def _pop_until(events: list[float], t: float) -> tuple[float, ...]:

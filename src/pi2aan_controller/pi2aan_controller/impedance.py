@@ -9,6 +9,7 @@ helpers of the per-sample path (each equation is implemented once, here).
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import numpy as np
 
@@ -46,8 +47,15 @@ def phase_distance(phi: np.ndarray, centers: np.ndarray, distance: str = "plain"
     """φ − φ_i for every pair, shape phi.shape + (P,).
 
     "plain" is the difference on [0, 2π] as (5) writes it (NOTES 4, default);
-    "circular" wraps it into [−π, π) so that the kernels are periodic.
+    "circular" wraps it into [−π, π) so that the kernels are periodic. A float ``phi`` with a
+    list of centres gives a list (the per-sample path, where numpy's per-call cost dominates).
     """
+    if type(phi) is float and type(centers) is list:
+        if distance == "plain":
+            return [phi - c for c in centers]
+        if distance == "circular":
+            return [(phi - c + math.pi) % TWO_PI - math.pi for c in centers]
+        raise ValueError(f"distance = {distance!r}: expected 'plain' or 'circular'")
     centers = centers if type(centers) is np.ndarray else np.asarray(centers, dtype=float)
     d = (phi if type(phi) is float else np.asarray(phi, dtype=float)[..., None]) - centers
     if distance == "plain":
@@ -58,9 +66,14 @@ def phase_distance(phi: np.ndarray, centers: np.ndarray, distance: str = "plain"
 
 
 def kernels(phi: np.ndarray | float, centers: np.ndarray, mu: float, distance: str = "plain") -> np.ndarray:
-    """Ψ(φ): ψ_i(φ) = exp(−½ μ (φ − φ_i)²), eq. (5); shape phi.shape + (P,)."""
+    """Ψ(φ): ψ_i(φ) = exp(−½ μ (φ − φ_i)²), eq. (5); shape phi.shape + (P,) (a list for a float
+    ``phi`` and a list of centres)."""
     d = phase_distance(phi, centers, distance)
-    return np.exp((-0.5 * float(mu)) * (d * d))
+    k = -0.5 * float(mu)
+    if type(d) is list:
+        exp = math.exp
+        return [exp(k * (x * x)) for x in d]
+    return np.exp(k * (d * d))
 
 
 def landscape(phi: np.ndarray | float, w: np.ndarray, centers: np.ndarray, mu: float, *, distance: str = "plain") -> np.ndarray:
@@ -131,19 +144,29 @@ def segment_of(phi: float, N: int) -> int:
 
 
 def applied_gain(
-    phi: float, W_j: np.ndarray, centers: np.ndarray, mu: float, *, distance: str = "plain", g_max: float | None = None
+    phi: float, W_j: Sequence[float] | np.ndarray, centers: Sequence[float] | np.ndarray, mu: float, *,
+    distance: str = "plain", g_max: float | None = None
 ) -> float:
     """g(φ) = Ψ(φ)ᵀW_j / ΣΨ(φ) with the parameters W_j of the current segment (NOTES 6).
 
     With ``g_max`` the magnitude is clipped to it (NOTES 11: the sign of g does not
-    matter, its size is capped for safety). Scalar, a few µs.
+    matter, its size is capped for safety). Scalar, in Python floats: lists are taken as they
+    are (the impedance loop keeps its parameters as lists), arrays are converted. It agrees with
+    :func:`landscape` to rounding (the sums run in another order).
     """
-    psi = kernels(float(phi), centers, mu, distance)
-    total = float(np.add.reduce(psi))  # = psi.sum(), without its Python wrapper
+    c = centers if type(centers) is list else np.asarray(centers, dtype=float).tolist()
+    w = W_j if type(W_j) is list else np.asarray(W_j, dtype=float).tolist()
+    if len(w) != len(c):
+        raise ValueError(f"applied_gain: {len(w)} parameters for {len(c)} kernel centres")
+    psi = kernels(float(phi), c, mu, distance)
+    total = num = 0.0
+    for p, x in zip(psi, w):
+        total += p
+        num += p * x
     if not total > 0.0:  # every ψ_i underflowed: μ is too large for P at this phase
-        raise ValueError(f"applied_gain: all {psi.size} kernels vanish at phi = {phi!r} (mu = {mu!r}): "
+        raise ValueError(f"applied_gain: all {len(psi)} kernels vanish at phi = {phi!r} (mu = {mu!r}): "
                          "expected a kernel width mu that covers the cycle with P kernels")
-    g = float(psi @ W_j) / total
+    g = num / total
     if g_max is not None:
         g = min(max(g, -g_max), g_max)
     return g

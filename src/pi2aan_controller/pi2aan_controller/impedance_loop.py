@@ -39,8 +39,10 @@ class ImpedanceLoop:
         self.cfg = cfg
         self.N = cfg.N
         self.centers = kernel_centers(cfg.P)
+        self._centers = self.centers.tolist()  # the per-sample path works in Python floats
         self.target: Target | None = None
         self.policies: dict[int, np.ndarray] = {}
+        self._rows: dict[int, list[list[float]]] = {}  # the policies' rows W_j as lists
         self.landscape_w: np.ndarray | None = None  # last noiseless w: what is kept if the learner goes silent
         self.fallbacks = 0
         self.assisting = False  # the last sample was in an assisting bout
@@ -65,8 +67,10 @@ class ImpedanceLoop:
         if not np.all(np.isfinite(W)):
             raise ValueError("stride policy: expected finite parameters, got NaN or inf")
         self.policies[int(stride)] = W
+        self._rows[int(stride)] = W.tolist()
         for old in [k for k in self.policies if k < stride - 2]:
             del self.policies[old]
+            del self._rows[old]
 
     def set_landscape(self, w: np.ndarray) -> None:
         w = np.asarray(w, dtype=float)
@@ -77,6 +81,7 @@ class ImpedanceLoop:
     def clear_policies(self) -> None:
         """Forget the policies (leaving an assisting bout): the next bout starts from the learner's reset."""
         self.policies.clear()
+        self._rows.clear()
         self.landscape_w = None
 
     def has_policy(self, stride: int) -> bool:
@@ -97,17 +102,17 @@ class ImpedanceLoop:
         theta_d_deg = self.target.target_at(phi)
         if not assist:
             return TorqueSample(0.0, 0.0, math.radians(theta_d_deg), "transparent")
-        W = self.policies.get(int(stride))
+        rows = self._rows.get(int(stride))
         source = "policy"
-        if W is None:
+        if rows is None:
             source = "fallback"
             self.fallbacks += 1
             W_j = self._fallback_params()
         else:
-            W_j = W[segment_of(phi, self.N)]
+            W_j = rows[segment_of(phi, self.N)]
         g = 0.0
         if W_j is not None:  # g >= 0 and capped (NOTES 11)
-            g = applied_gain(phi, W_j, self.centers, self.cfg.mu, distance=self.cfg.kernel_distance, g_max=self.cfg.g_max)
+            g = applied_gain(phi, W_j, self._centers, self.cfg.mu, distance=self.cfg.kernel_distance, g_max=self.cfg.g_max)
             g = max(g, 0.0)
         error_deg = theta_d_deg - math.degrees(theta_m_rad)
         tau = float(impedance_torque(error_deg, g, self.cfg.tau_max_nm, self.cfg.deadband_deg))

@@ -41,6 +41,11 @@ class LoopOutput:
         return any(x is not None for x in (self.policy, self.landscape, self.J, self.mode))
 
 
+#: what most samples return: nothing to publish. One shared instance (read it, never change it:
+#: its events are a tuple), since a new empty output per sample costs more than the bookkeeping.
+NOTHING = LoopOutput(events=())  # type: ignore[arg-type]
+
+
 class LearningLoop:
     """Turns the sample stream into stride roll-outs for a :class:`StrideLearner`."""
 
@@ -66,15 +71,18 @@ class LearningLoop:
     def on_sample(
         self, phi: float, stride: int, last_stride_valid: bool, theta_m_rad: float, bout: str | None, assist: bool
     ) -> LoopOutput:
-        out = LoopOutput()
         if not (math.isfinite(phi) and math.isfinite(theta_m_rad)):
             raise ValueError(f"sample: expected finite phase and angle, got phi={phi}, theta_m={theta_m_rad}")
         if not assist or self.target is None:
-            if self.bout is not None:
-                out.events.append(f"left {self.bout}")
+            if self.bout is None:
+                return NOTHING
+            out = LoopOutput()
+            out.events.append(f"left {self.bout}")
             self.bout = None
             return out
+        out = NOTHING
         if bout != self.bout and self.resume_pending:
+            out = LoopOutput()
             # Restarted with a saved learner state: carry on in this bout; the stride under way
             # is partial and will be skipped.
             self.resume_pending = False
@@ -82,6 +90,7 @@ class LearningLoop:
             self.acc.reset()
             out.events.append(f"resumed in {bout}")
         elif bout != self.bout:
+            out = LoopOutput()
             self.bout = bout
             self.stride = stride
             self.partial = True
@@ -89,6 +98,7 @@ class LearningLoop:
             self.reset_learner(stride, out)
             out.events.append(f"reset at the start of {bout}")
         elif stride != self.stride:
+            out = LoopOutput()
             errors = self.acc.finish()
             valid = (
                 bool(last_stride_valid)

@@ -131,17 +131,20 @@ class ClosedLoop:
     def run(self, until: float | None = None) -> "ClosedLoop":
         end = self.plan.end if until is None else until
         plan = self.plan
+        rate = self.cfg.sim.sample_rate_hz
+        sim, step = self.sim, self._step
         k, t = 0, 0.0
         bout = plan.bout_at(t)
-        self.sim.set_walking(bool(bout is not None and bout.walking))  # as the sim node: before sample 0 is computed
-        s = self.sim.sample()
+        sim.set_walking(bool(bout is not None and bout.walking))  # as the sim node: before sample 0 is computed
+        s = sim.sample()
         while t < end:
-            t_next = self.stamp_ns(k + 1) * 1e-9
+            t_next = round((k + 1) * 1e9 / rate) * 1e-9  # = stamp_ns(k + 1) * 1e-9
             nxt = bout if bout is not None and bout.start <= t_next < bout.end else plan.bout_at(t_next)
-            tau = self._step(s, k, t, bout)
-            # As the sim node: the plan sets walking for the next sample before it is computed.
-            self.sim.set_walking(bool(nxt is not None and nxt.walking))
-            s = self.sim.step(tau)
+            tau = step(s, k, t, bout)
+            if nxt is not bout:
+                # As the sim node: the plan sets walking for the next sample before it is computed.
+                sim.set_walking(bool(nxt is not None and nxt.walking))
+            s = sim.step(tau)
             k, t, bout = k + 1, t_next, nxt
         return self
 

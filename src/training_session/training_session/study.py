@@ -114,22 +114,24 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
             w.write_msg(topic, msg, ns)
 
         written_events = 0
-        state = {"bout": False, "target": False}
+        last_bout: Any = False  # no bout seen yet (None is the rest)
+        target_written = False
         rate = cfg.sim.sample_rate_hz
+        events = loop.events
         counts = stats
 
         def on_sample(k, s, ps, cmd, bout) -> None:
-            nonlocal written_events
+            nonlocal written_events, last_bout, target_written
             ns = round(k * 1e9 / rate)  # = loop.stamp_ns(k)
-            if bout is not state["bout"]:
-                state["bout"] = bout
+            if bout is not last_bout:
+                last_bout = bout
                 write("/session/state", String(data=bout.label if bout is not None else "rest"), ns)
-            if not state["target"] and loop.target_done:
-                state["target"] = True
+            if not target_written and loop.target_done:
+                target_written = True
                 d = np.radians(loop.impedance.target.samples_deg)
                 write("/session/target_trajectory",
-                            F64MA(layout=Layout(dim=[Dim(label="cycle", size=d.size, stride=d.size)], data_offset=0),
-                                  data=d.astype(float)), ns)
+                      F64MA(layout=Layout(dim=[Dim(label="cycle", size=d.size, stride=d.size)], data_offset=0),
+                            data=d.astype(float)), ns)
             if s.heel_strikes:
                 for h in s.heel_strikes:
                     hns = round(h * 1e9)
@@ -140,8 +142,8 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
             eff_(s.torque_nm)
             if len(js[0]) >= JS_BLOCK:
                 flush()
-            if len(loop.events) > written_events:
-                for e in loop.events[written_events:]:
+            if len(events) > written_events:
+                for e in events[written_events:]:
                     if e.kind == "landscape":
                         wv, g = e.value
                         data = np.concatenate([wv, g]).astype(float)
@@ -152,7 +154,7 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
                         write("/pi2aan/epoch_cost", Float64(data=float(e.value)), ns)
                     elif e.kind == "mode":
                         write("/pi2aan/mode", String(data=str(e.value)), ns)
-                written_events = len(loop.events)
+                written_events = len(events)
             if bout is not None and bout.assist:
                 counts["samples_T"] += 1
                 counts["abs_tau_sum_T"] += abs(cmd.tau_nm)
