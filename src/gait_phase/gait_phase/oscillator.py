@@ -58,6 +58,7 @@ class AdaptiveOscillatorPool:
         self._phi = [0.0] * self.n  # phases of the harmonics, wrapped to [0, 2*pi)
         self.omega = self.omega0
         self._alpha = [0.0] * self.n
+        self._amplitude = 0.0  # sum(self._alpha), kept with it: the estimator reads it every sample
         self.alpha0 = theta0
         self.error = 0.0  #: F of the last step (rad)
 
@@ -78,11 +79,12 @@ class AdaptiveOscillatorPool:
     @alpha.setter
     def alpha(self, value) -> None:
         self._alpha = [float(x) for x in np.broadcast_to(np.asarray(value, dtype=float), (self.n,))]
+        self._amplitude = sum(self._alpha)
 
     @property
     def amplitude(self) -> float:
         """Summed amplitude of the oscillators, sum_i alpha_i (rad)."""
-        return sum(self._alpha)
+        return self._amplitude
 
     def predict(self) -> float:
         """theta_hat for the current state (rad)."""
@@ -95,10 +97,9 @@ class AdaptiveOscillatorPool:
         sin, cos = math.sin, math.cos
         sin_phi = [sin(x) for x in phis]
         predicted = 0.0  # sum_i alpha_i sin(phi_i)
-        amplitude = 0.0  # sum_i alpha_i
         for a, s in zip(alphas, sin_phi):
             predicted += a * s
-            amplitude += a
+        amplitude = self._amplitude  # sum_i alpha_i
         f = theta - (self.alpha0 + predicted)
         g = f / (amplitude if amplitude > self.amplitude_floor else self.amplitude_floor)
         omega = self.omega
@@ -106,6 +107,7 @@ class AdaptiveOscillatorPool:
         ef = self.eta * f * dt
         new_phi: list[float] = []
         new_alpha: list[float] = []
+        new_amplitude = 0.0
         dphi1 = cos_phi1 = 0.0
         for i, x, a, s in zip(self._i, phis, alphas, sin_phi):
             c = cos(x)
@@ -116,8 +118,11 @@ class AdaptiveOscillatorPool:
             a = a + ef * s
             # Amplitudes stay non-negative: a negative alpha_i is the same model with phi_i + pi,
             # and would flip the sign of the phase coupling.
-            new_alpha.append(0.0 if a < 0.0 else a)
+            a = 0.0 if a < 0.0 else a
+            new_alpha.append(a)
+            new_amplitude += a
         self._alpha = new_alpha
+        self._amplitude = new_amplitude
         self.alpha0 += ef
         self._phi = new_phi
         self.phase += dphi1

@@ -155,13 +155,16 @@ class ClosedLoop:
 
     def _step(self, s: SensorSample, k: int, t: float, bout) -> float:
         assist = bool(bout is not None and bout.assist)
+        collect = not self.target_done  # the baseline window lies before the target is made
         for h in s.heel_strikes:
             h = to_stamp_s(h)
             self.est.heel_strike(h)
-            self.collector.add_heel_strike(h)
+            if collect:
+                self.collector.add_heel_strike(h)
         ps = self.est.update(t, s.angle_rad)
-        self.collector.add_sample(t, s.angle_rad)
-        if not self.target_done and t >= self.collector.end + TARGET_MARGIN_S:
+        if collect:
+            self.collector.add_sample(t, s.angle_rad)
+        if collect and t >= self.collector.end + TARGET_MARGIN_S:
             self.target_done = True
             target = np.radians(self.collector.target().samples_deg)
             self.learning.set_target(target)

@@ -118,10 +118,10 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
         target_written = False
         rate = cfg.sim.sample_rate_hz
         events = loop.events
-        counts = stats
+        n_T, tau_T, g2_T = 0, 0.0, 0.0  # samples, Σ|τ| and Σg² in the T sessions
 
         def on_sample(k, s, ps, cmd, bout) -> None:
-            nonlocal written_events, last_bout, target_written
+            nonlocal written_events, last_bout, target_written, n_T, tau_T, g2_T
             ns = round(k * 1e9 / rate)  # = loop.stamp_ns(k)
             if bout is not last_bout:
                 last_bout = bout
@@ -156,14 +156,14 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
                         write("/pi2aan/mode", String(data=str(e.value)), ns)
                 written_events = len(events)
             if bout is not None and bout.assist:
-                counts["samples_T"] += 1
-                counts["abs_tau_sum_T"] += abs(cmd.tau_nm)
-                counts["g2_sum_T"] += cmd.g * cmd.g
+                n_T += 1
+                tau_T += abs(cmd.tau_nm)
+                g2_T += cmd.g * cmd.g
 
         loop.on_sample = on_sample
         loop.run()
         flush()
-        stats["samples"] = loop.samples
+        stats.update(samples=loop.samples, samples_T=n_T, abs_tau_sum_T=tau_T, g2_sum_T=g2_T)
     n_t = max(stats["samples_T"], 1)
     from .analysis import analyse_session, load_session
 
