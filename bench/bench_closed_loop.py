@@ -5,7 +5,8 @@ The closed loop: the graph's core objects (sim, phase estimator, learner, impeda
 baseline/target) driven sample by sample, no ROS, one subject. The study: `pi2aan-study` (the
 closed loop per subject, its bag written, read back and analysed) for 1, 2 and 10 subjects of the
 `short` profile on up to two worker processes, as simulated subject-seconds per wall second — how
-it scales with subjects on this machine.
+it scales with subjects on this machine — and the study issue's figure: 10 subjects of the `paper`
+protocol (Sec. III-C's 71 minutes each), in wall seconds against one minute.
 
 Prints `figure | value | limit | ratio`; the limit is the issue's goal for the in-process study
 (≥ 2000× real time on this machine), and the alternative is the plant alone (bench_sim.py's
@@ -28,6 +29,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=200.0, help="simulated seconds of the short profile (after a 20 s warm-up)")
     ap.add_argument("--subjects", type=int, nargs="*", default=[1, 2, 10], help="study sizes to time (short profile)")
+    ap.add_argument("--paper-subjects", type=int, default=10,
+                    help="subjects of the paper-protocol study to time (the study issue's speed goal; 0: skip)")
     a = ap.parse_args()
     from orthosis_sim.simulation import SimConfig, Simulation
     from training_session.closed_loop import ClosedLoop, load_closed_loop_config
@@ -63,6 +66,15 @@ def main() -> int:
         x = st["speed_x_real_time"]
         print(f"pi2aan-study, {n} subject(s) on {workers} worker(s), bags and analysis included "
               f"[simulated subject-s / wall s] | {x:.0f} | 2000 (goal) | {x / 2000:.2f}")
+    if a.paper_subjects > 0:
+        n = a.paper_subjects
+        with tempfile.TemporaryDirectory(prefix="bench-study-") as tmp:
+            workers = min(n, os.cpu_count() or 1)
+            st = run_study("pi2aan", n, 1, Path(tmp) / "s", "paper", workers, figures=False, progress=False)["study"]
+        print(f"paper protocol (Sec. III-C, 71 min), {n} subjects, PI2-AAN, on {workers} worker(s), bags and analysis "
+              f"included [wall s] | {st['wall_seconds']:.1f} | 60 (one minute) | {st['wall_seconds'] / 60:.2f}")
+        print(f"paper protocol, {n} subjects [simulated subject-s / wall s] | {st['speed_x_real_time']:.0f} | "
+              f"2000 (goal) | {st['speed_x_real_time'] / 2000:.2f}")
     return 0
 
 

@@ -34,6 +34,9 @@ GOALS: list[tuple[str, str, Callable[[str, str, str], bool]]] = [
     (r"^lock-step speed", ">= 20 x real time", lambda v, lim, r: _num(v) >= 20.0),
     (r"^in-process closed loop, one subject \[", ">= 2000 x", lambda v, lim, r: _num(v) >= 2000.0),
     (r"^pi2aan-study", ">= 2000 x", lambda v, lim, r: _num(v) >= 2000.0),
+    # the study issue: "in well under a minute", read as at least 15 % under (<= 51 s)
+    (r"^paper protocol \(Sec\. III-C.*\[wall s\]", "well under 60 s (<= 51 s)", lambda v, lim, r: _num(v) <= 51.0),
+    (r"^paper protocol, \d+ subjects \[simulated", ">= 2000 x", lambda v, lim, r: _num(v) >= 2000.0),
     (r"^analysis / rosbags raw read", ">= 50 % of the raw read rate (time <= 2 x)", lambda v, lim, r: _num(v) <= 2.0),
     (r"^messages lost, 7 x 400 Hz", "0", lambda v, lim, r: _of(v) == 0.0),
 ]
