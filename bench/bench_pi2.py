@@ -86,7 +86,9 @@ def main() -> None:
     row = rng.uniform(0, 0.5, icfg.P)
     phis = rng.uniform(0, 2 * math.pi, 1000).tolist()
     it = iter(phis * 1000)
-    line("applied_gain", per_call_us(lambda: applied_gain(next(it), row, centers, icfg.mu, g_max=icfg.g_max), 5000), SAMPLE_US, "400 Hz sample")
+    # as the impedance loop calls it: the policy row and the centres as Python lists
+    row_l, centers_l = row.tolist(), centers.tolist()
+    line("applied_gain", per_call_us(lambda: applied_gain(next(it), row_l, centers_l, icfg.mu, g_max=icfg.g_max), 5000), SAMPLE_US, "400 Hz sample")
     line("impedance_torque_scalar", per_call_us(lambda: impedance_torque(3.0, 0.4, icfg.tau_max_nm, icfg.deadband_deg), 5000), SAMPLE_US, "400 Hz sample")
     b = 10 * np.sin(2 * math.pi * np.arange(icfg.target_samples) / icfg.target_samples)
     tgt = make_target(b)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
 
 from training_session import analysis
 from training_session.bag import BagError, BagWriter, bag_files, open_bag, typestore
@@ -152,3 +153,27 @@ def test_a_corrupt_chunk_is_named_by_the_ordinary_reader(tmp_path):
         scan([f], analysis.TOPICS)
     with pytest.raises(BagError, match=str(bag)):
         analysis.load_session(bag)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    sizes=st.lists(st.integers(0, 300), min_size=1, max_size=120),
+    chunk_bytes=st.integers(200, 20000),
+    split=st.sampled_from([0.05, 0.3, 100.0]),
+)
+def test_scan_equals_rosbags_for_any_sizes_chunks_and_files(tmp_path_factory, sizes, chunk_bytes, split):
+    """Messages of any size on two topics, chunks of any size, one or many files: the same records."""
+    bag = tmp_path_factory.mktemp("any") / "b"
+    with BagWriter(bag, split_seconds=split, chunk_bytes=chunk_bytes, fsync=False) as w:
+        for i, n in enumerate(sizes):
+            topic = "/a" if i % 3 else "/b"
+            w.write(topic, "std_msgs/msg/String", i * 10_000_000, bytes((i + j) % 256 for j in range(n)))
+    found = scan(bag_files(bag), ["/a", "/b", "/absent"])
+    with open_bag(bag) as r:
+        want: dict[str, list] = {}
+        for topic, _, ns, data in r.raw():
+            want.setdefault(topic, []).append((ns, bytes(data)))
+    assert found.message_count == len(sizes)
+    assert set(found.records) == set(want)
+    for topic, rec in found.records.items():
+        assert [(int(rec.log_time_ns[k]), rec.payload(k)) for k in range(len(rec))] == want[topic]
