@@ -177,3 +177,19 @@ def test_scan_equals_rosbags_for_any_sizes_chunks_and_files(tmp_path_factory, si
     assert set(found.records) == set(want)
     for topic, rec in found.records.items():
         assert [(int(rec.log_time_ns[k]), rec.payload(k)) for k in range(len(rec))] == want[topic]
+
+
+def test_channels_only_inside_chunks_are_left_to_the_ordinary_reader(tmp_path):
+    from mcap.writer import Writer
+
+    f = tmp_path / "x.mcap"
+    with open(f, "wb") as out:
+        w = Writer(out, repeat_channels=False, repeat_schemas=False)
+        w.start("ros2", "rosbag2")
+        sid = w.register_schema("std_msgs/msg/String", "ros2msg", b"")
+        cid = w.register_channel("/a", "cdr", sid)
+        for i in range(10):
+            w.add_message(cid, i, b"\x00\x01\x00\x00\x01\x00\x00\x00\x00", i)
+        w.finish()
+    with pytest.raises(ScanError, match="summary does not list"):
+        scan([f], ["/a"])

@@ -161,6 +161,9 @@ def _scan_file(path: Path, topics: set[str], seen: dict[str, str]) -> tuple[dict
     if data[: len(MAGIC)] != MAGIC or data[-len(MAGIC):] != MAGIC:
         raise ScanError(f"{path}: not a complete MCAP file")
     schemas, channels, chunks, per_channel, count = _walk(data, path)
+    if any(n and cid not in channels for cid, n in per_channel.items()):
+        # channels that only chunks define (a writer that does not repeat them in the summary)
+        raise ScanError(f"{path}: messages on a channel the summary does not list")
     for topic, _, sid in channels.values():
         if sid not in schemas:
             raise ScanError(f"{path}: channel {topic} has no schema")
