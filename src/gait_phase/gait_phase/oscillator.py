@@ -79,7 +79,10 @@ class AdaptiveOscillatorPool:
     @alpha.setter
     def alpha(self, value) -> None:
         self._alpha = [float(x) for x in np.broadcast_to(np.asarray(value, dtype=float), (self.n,))]
-        self._amplitude = sum(self._alpha)
+        total = 0.0  # summed in order as step() sums it (sum() compensates from Python 3.12 on)
+        for a in self._alpha:
+            total += a
+        self._amplitude = total
 
     @property
     def amplitude(self) -> float:
