@@ -191,6 +191,25 @@ def test_segmentation_validity_follows_convergence_and_the_running_median():
     assert s.last_record.duration == pytest.approx(0.5)
 
 
+@settings(max_examples=50, deadline=None)
+@given(durations=st.lists(st.floats(0.5, 2.0), min_size=2, max_size=20), window=st.integers(1, 9))
+def test_segmentation_median_is_numpys_median_of_the_window(durations, window):
+    s = StrideSegmenter(median_window=window, min_median_strides=1, min_ratio=0.7, max_ratio=1.3)
+    t = 0.0
+    s.update(t, 0.5, True)
+    s.update(t, TWO_PI + 0.01, True)  # the first complete stride starts here
+    seen: list[float] = []  # the durations as the segmenter measured them (t - start)
+    for k, d in enumerate(durations):
+        t += d
+        s.update(t, TWO_PI * (k + 2) + 0.01, True)
+        past = seen[-window:]
+        if past:  # compared with the running median of the strides before it
+            assert s.last_record.median == float(np.median(past))
+        else:
+            assert math.isnan(s.last_record.median)
+        seen.append(s.last_record.duration)
+
+
 # ---- convergence ------------------------------------------------------------------------
 def test_convergence_needs_consecutive_good_heel_strikes_and_tolerates_a_missed_one():
     m = ConvergenceMonitor(required=3, max_error=0.3, period_tolerance=0.1, timeout_periods=4.0, lose_after=2)

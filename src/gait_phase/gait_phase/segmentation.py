@@ -11,10 +11,9 @@ the estimator had converged at its start and its duration lies within
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 from dataclasses import dataclass
-
-import numpy as np
 
 __all__ = ["StrideSegmenter", "StrideRecord"]
 
@@ -63,7 +62,9 @@ class StrideSegmenter:
         self._turns = turns
         if self._start is not None:
             duration = t - self._start
-            median = float(np.median(self._durations)) if len(self._durations) >= self.min_median_strides else math.nan
+            # statistics.median equals np.median here (the middle value, or the mean of the two
+            # middle values as (a + b) / 2) at 0.3 µs instead of 14 µs for a handful of strides
+            median = statistics.median(self._durations) if len(self._durations) >= self.min_median_strides else math.nan
             valid = (
                 self._converged_at_start
                 and not math.isnan(median)
