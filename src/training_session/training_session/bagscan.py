@@ -1,16 +1,18 @@
 """Column reads of a bag's topics straight from its MCAP chunks: the analysis's fast path.
 
 rosbags yields one message at a time, about 4 µs each in Python, and a session bag is mostly
-100 Hz joint states (426,000 of them in the paper's protocol). This module reads each file's
-summary (the chunk indexes, which point at one message index per channel and chunk), decompresses
-each chunk once and gathers the message records of the wanted channels with numpy: their log
-times and the offset and size of every payload, as arrays. A caller then decodes fixed-layout
-payloads column-wise (:meth:`Records.column`) and the rest one by one (:meth:`Records.payload`).
+100 Hz joint states (426,000 of them in the paper's protocol). This module makes one pass over
+each file's top-level records (statistics, schemas, channels, chunks, and the message index of
+each channel that follows its chunk), decompresses each chunk that holds a wanted topic once, and
+gathers the message records of the wanted channels with numpy: their log times and the offset and
+size of every payload, as arrays. A caller then decodes fixed-layout payloads column-wise
+(:meth:`Records.column`) and the rest one by one (:meth:`Records.payload`).
 
-It reads what the MCAP specification guarantees for indexed files (rosbag2's MCAP plugin and
-:class:`training_session.bag.BagWriter` both write them). Anything else — no summary, no message
-index, a compression it cannot undo, a record that does not check — raises :class:`ScanError`,
-and the caller reads the bag the ordinary way (rosbags), which names what is wrong with it.
+It reads what the MCAP specification describes for chunked, indexed files with a summary
+(rosbag2's MCAP plugin by default and :class:`training_session.bag.BagWriter` write them).
+Anything else — no statistics, no message index, channels that only chunks define, a compression
+it cannot undo, a record that does not check — raises :class:`ScanError`, and the caller reads the
+bag the ordinary way (rosbags), which names what is wrong with it.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ class Records:
     """The messages of one topic, in log-time order: payload k is ``buf[start[k] : start[k] + size[k]]``."""
 
     topic: str
-    buf: np.ndarray        # uint8: the decompressed chunks that hold the topic, one after another
+    buf: np.ndarray        # uint8: the decompressed chunks that hold a wanted topic, one after another
     log_time_ns: np.ndarray  # int64
     start: np.ndarray      # int64 offsets into buf
     size: np.ndarray       # int64 payload sizes
