@@ -82,7 +82,6 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     t_start = time.perf_counter()
-    stats = {"samples": 0, "abs_tau_sum_T": 0.0, "g2_sum_T": 0.0, "samples_T": 0}
     with BagWriter(Path(job.bag), split_seconds=60.0, fsync=False) as w:
         w.add_topic("/session/plan", "std_msgs/msg/String", latched=True)
         w.add_topic("/session/state", "std_msgs/msg/String", latched=True)
@@ -163,15 +162,14 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
         loop.on_sample = on_sample
         loop.run()
         flush()
-        stats.update(samples=loop.samples, samples_T=n_T, abs_tau_sum_T=tau_T, g2_sum_T=g2_T)
-    n_t = max(stats["samples_T"], 1)
+    n_t = max(n_T, 1)
     from .analysis import analyse_session, load_session
 
     t_run = time.perf_counter()
     result = analyse_session(load_session(job.bag))  # the bag as written, by pi2aan-analyze's code
     t_end = time.perf_counter()
-    return {"result": result, "run_wall_s": t_run - t_start, "analysis_wall_s": t_end - t_run, "bag": job.bag, "subject": job.subject_index, "sim_seconds": stats["samples"] / cfg.sim.sample_rate_hz,
-            "mean_abs_tau_T_nm": stats["abs_tau_sum_T"] / n_t, "mean_g2_T": stats["g2_sum_T"] / n_t}
+    return {"result": result, "run_wall_s": t_run - t_start, "analysis_wall_s": t_end - t_run, "bag": job.bag, "subject": job.subject_index, "sim_seconds": loop.samples / cfg.sim.sample_rate_hz,
+            "mean_abs_tau_T_nm": tau_T / n_t, "mean_g2_T": g2_T / n_t}
 
 
 def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: str = "short",
