@@ -18,6 +18,8 @@ figure, measured here again in the same run).
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -31,7 +33,9 @@ def main() -> int:
     ap.add_argument("--subjects", type=int, nargs="*", default=[1, 2, 10], help="study sizes to time (short profile)")
     ap.add_argument("--paper-subjects", type=int, default=10,
                     help="subjects of the paper-protocol study to time (the study issue's speed goal; 0: skip)")
+    ap.add_argument("--loop-only", action="store_true", help=argparse.SUPPRESS)  # the Python-sources run below
     a = ap.parse_args()
+    from gait_common.compiled import PURE_ENV, compiled_status
     from orthosis_sim.simulation import SimConfig, Simulation
     from training_session.closed_loop import ClosedLoop, load_closed_loop_config
 
@@ -42,6 +46,12 @@ def main() -> int:
     loop.run(until=a.seconds)
     wall = time.perf_counter() - t0
     speed = a.seconds / wall
+    if a.loop_only:
+        print(wall)
+        return 0
+    compiled, why = compiled_status()
+    build = "compiled cores" if compiled else "Python sources"
+    print(f"# the cores run as: {why}")
 
     sim = Simulation(SimConfig.from_params_file(ROOT / "config" / "orthosis_sim.yaml"), None, 1)
     n = int(a.seconds * sim.cfg.sample_rate_hz)
@@ -52,9 +62,16 @@ def main() -> int:
     print("figure | value | limit | ratio")
     print(f"in-process closed loop, one subject [sim s / wall s] | {speed:.0f} | 2000 (goal) | {speed / 2000:.2f}")
     print(f"in-process closed loop vs the plant alone [sim s / wall s] | {speed:.0f} | {plant:.0f} (plant alone) | {speed / plant:.2f}")
-    per_sample_us = 1e6 * wall / (a.seconds * sim.cfg.sample_rate_hz)
-    print(f"in-process closed loop per sample [us] | {per_sample_us:.1f} | 10000 (100 Hz period) | {per_sample_us / 1e4:.4f}")
-    import os
+    n_samples = a.seconds * sim.cfg.sample_rate_hz
+    per_sample_us = 1e6 * wall / n_samples
+    print(f"in-process closed loop per sample [us] ({build}) | {per_sample_us:.1f} | 10000 (100 Hz period) | {per_sample_us / 1e4:.4f}")
+    if compiled:  # the same loop from the Python sources, in a process of its own
+        env = dict(os.environ, **{PURE_ENV: "1"})
+        out = subprocess.run([sys.executable, __file__, "--seconds", str(a.seconds), "--loop-only"], env=env,
+                             capture_output=True, text=True, check=True)
+        pure_us = 1e6 * float(out.stdout.split()[-1]) / n_samples
+        print(f"in-process closed loop per sample [us], compiled cores vs Python sources | {per_sample_us:.1f} | "
+              f"{pure_us:.1f} (Python sources) | {per_sample_us / pure_us:.2f}")
     import tempfile
 
     from training_session.study import run_study

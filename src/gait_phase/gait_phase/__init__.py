@@ -3,6 +3,10 @@
 The core (this package minus ``phase_estimator_node``) has no rclpy import.
 """
 
+from gait_common.compiled import use_compiled
+
+__path__ = use_compiled(__name__, __path__)  # the compiled cores, if built and current (gait_common.compiled)
+
 from .config import PhaseEstimatorConfig
 from .estimator import EstimatorCounters, PhaseEstimator, PhaseSample, stamp_to_seconds
 

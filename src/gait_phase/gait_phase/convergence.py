@@ -40,10 +40,11 @@ class ConvergenceMonitor:
     def heel_strike(self, t: float, error: float, interval: float | None, period: float, fit_ok: bool = True) -> None:
         """An accepted heel strike with its measured phase error and interval (None for the first)."""
         self._last_hs = t
-        n_periods = None if interval is None else interval / period
-        # A missed heel strike makes the interval ~2 periods: judge it per period.
-        k = None if n_periods is None else max(1, round(n_periods))
-        ok_period = k is not None and abs(interval / k - period) <= self.period_tolerance * (interval / k)
+        ok_period = False
+        if interval is not None:
+            # A missed heel strike makes the interval ~2 periods: judge it per period.
+            k = max(1, round(interval / period))
+            ok_period = abs(interval / k - period) <= self.period_tolerance * (interval / k)
         ok = abs(error) <= self.max_error and ok_period and fit_ok
         bad = abs(error) > self.lose_error or not ok_period
         self.good = self.good + 1 if ok else 0

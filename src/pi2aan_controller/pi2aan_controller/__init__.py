@@ -5,3 +5,7 @@ Cores (numpy only, no rclpy): ``impedance`` (1)-(5), ``pi2`` (6)-(11), ``learner
 (fixed, ILC, stride-level, none), ``target`` (θ_d), ``stride`` (per-segment RMS error),
 ``config`` (PI2AANConfig, ImpedanceConfig). See docs/pi2aan_controller.md.
 """
+
+from gait_common.compiled import use_compiled
+
+__path__ = use_compiled(__name__, __path__)  # the compiled cores, if built and current (gait_common.compiled)

@@ -9,7 +9,7 @@ helpers of the per-sample path (each equation is implemented once, here).
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Sequence  # Any: an array, or a list on the per-sample path
 
 import numpy as np
 
@@ -43,7 +43,7 @@ def segment_centers(N: int) -> np.ndarray:
     return kernel_centers(int(N))
 
 
-def phase_distance(phi: np.ndarray, centers: np.ndarray, distance: str = "plain") -> np.ndarray:
+def phase_distance(phi: np.ndarray | float, centers: np.ndarray | list[float], distance: str = "plain") -> Any:
     """φ − φ_i for every pair, shape phi.shape + (P,).
 
     "plain" is the difference on [0, 2π] as (5) writes it (NOTES 4, default);
@@ -65,7 +65,7 @@ def phase_distance(phi: np.ndarray, centers: np.ndarray, distance: str = "plain"
     raise ValueError(f"distance = {distance!r}: expected 'plain' or 'circular'")
 
 
-def kernels(phi: np.ndarray | float, centers: np.ndarray, mu: float, distance: str = "plain") -> np.ndarray:
+def kernels(phi: np.ndarray | float, centers: np.ndarray | list[float], mu: float, distance: str = "plain") -> Any:
     """Ψ(φ): ψ_i(φ) = exp(−½ μ (φ − φ_i)²), eq. (5); shape phi.shape + (P,) (a list for a float
     ``phi`` and a list of centres)."""
     d = phase_distance(phi, centers, distance)
@@ -99,9 +99,17 @@ class _ScalarOps:
     def sign(x: float) -> float:
         return (x > 0.0) - (x < 0.0)
 
-    maximum = staticmethod(max)
-    abs = staticmethod(abs)
-    expm1 = staticmethod(math.expm1)
+    @staticmethod
+    def maximum(x: float, y: float) -> float:
+        return max(x, y)
+
+    @staticmethod
+    def abs(x: float) -> float:
+        return abs(x)
+
+    @staticmethod
+    def expm1(x: float) -> float:
+        return math.expm1(x)
 
 
 def _ops(x: object, y: object = 0.0):

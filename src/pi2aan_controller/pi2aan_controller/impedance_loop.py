@@ -103,6 +103,7 @@ class ImpedanceLoop:
         if not assist:
             return TorqueSample(0.0, 0.0, math.radians(theta_d_deg), "transparent")
         rows = self._rows.get(int(stride))
+        W_j: list[float] | np.ndarray | None
         source = "policy"
         if rows is None:
             source = "fallback"

@@ -15,7 +15,7 @@ same order, so the learning trajectory (w after every update, J, modes) is the s
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -35,15 +35,15 @@ class LoopOutput:
     landscape: tuple[np.ndarray, np.ndarray] | None = None  # (w, g at the kernel centres)
     J: float | None = None                           # epoch cost (13), deg
     mode: str | None = None                          # on change and at each reset
-    events: list[str] = field(default_factory=list)  # human-readable, for diagnostics/logs
+    events: tuple[str, ...] = ()                     # human-readable, for diagnostics/logs
 
     def __bool__(self) -> bool:
         return any(x is not None for x in (self.policy, self.landscape, self.J, self.mode))
 
 
-#: what most samples return: nothing to publish. One shared instance (read it, never change it:
-#: its events are a tuple), since a new empty output per sample costs more than the bookkeeping.
-NOTHING = LoopOutput(events=())  # type: ignore[arg-type]
+#: what most samples return: nothing to publish. One shared instance (read it, never change it),
+#: since a new empty output per sample costs more than the bookkeeping.
+NOTHING = LoopOutput()
 
 
 class LearningLoop:
@@ -77,7 +77,7 @@ class LearningLoop:
             if self.bout is None:
                 return NOTHING
             out = LoopOutput()
-            out.events.append(f"left {self.bout}")
+            out.events += (f"left {self.bout}",)
             self.bout = None
             return out
         out = NOTHING
@@ -88,7 +88,7 @@ class LearningLoop:
             self.resume_pending = False
             self.bout, self.stride, self.partial = bout, stride, True
             self.acc.reset()
-            out.events.append(f"resumed in {bout}")
+            out.events += (f"resumed in {bout}",)
         elif bout != self.bout:
             out = LoopOutput()
             self.bout = bout
@@ -96,7 +96,7 @@ class LearningLoop:
             self.partial = True
             self.acc.reset()
             self.reset_learner(stride, out)
-            out.events.append(f"reset at the start of {bout}")
+            out.events += (f"reset at the start of {bout}",)
         elif stride != self.stride:
             out = LoopOutput()
             errors = self.acc.finish()

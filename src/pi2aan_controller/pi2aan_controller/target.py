@@ -9,7 +9,7 @@ deviation of 7 % of the cycle fades it to ~0 in stance and gives an RMS of
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -58,6 +58,7 @@ class Target:
 
     samples_deg: np.ndarray
     center_phase: float = math.nan
+    _list: list[float] = field(init=False, repr=False, compare=False, default_factory=list)  # samples_deg for target_at
 
     def __post_init__(self) -> None:
         s = _as_cycle("samples_deg", self.samples_deg)
@@ -77,7 +78,7 @@ class Target:
 
     def target_at(self, phi: float) -> float:
         """θ_d(φ) in deg, periodic linear interpolation between the samples (scalar, per sample)."""
-        vals: list[float] = self._list  # type: ignore[attr-defined]
+        vals = self._list
         S = len(vals)
         x = (phi % TWO_PI) * S / TWO_PI
         i = int(x)

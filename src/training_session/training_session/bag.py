@@ -26,10 +26,13 @@ import sys
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any, Iterable, Iterator, Sequence
 
 import yaml
 from mcap.records import MessageIndex
+
+if TYPE_CHECKING:  # numpy is imported where blocks are written
+    import numpy as np
 
 __all__ = [
     "BagError",

@@ -18,11 +18,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
-from gait_common.config import load_params_file
+from gait_common.config import Config, load_params_file
 from gait_phase.config import PhaseEstimatorConfig
 from gait_phase.estimator import PhaseEstimator
 from orthosis_sim.simulation import SensorSample, SimConfig, Simulation
@@ -53,7 +53,7 @@ class ClosedLoopConfig:
     profile: ProfileConfig
 
 
-def _known(path: Path, node: str, cls: type) -> dict:
+def _known(path: Path, node: str, cls: type[Config]) -> dict:
     """The node's section of a parameter file, keeping only ``cls``'s fields (the file also holds
     node-only parameters such as lock-step settings, which the in-process loop does not use)."""
     fields = set(cls.describe())
@@ -96,7 +96,7 @@ class LearningEvent:
     t: float
     kind: str          # "landscape" | "J" | "mode" | "policy"
     stride: int
-    value: object      # w (P,) and g (P,) | J | mode | N×P
+    value: Any         # w (P,) and g (P,) | J | mode | N×P
 
 
 @dataclass

@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""Compile the per-sample cores (gait_common.compiled.MODULES) with mypyc into <venv>/compiled.
+
+Run by scripts/setup_venv.sh with the venv's Python. Does nothing when the build matches the
+sources; rebuilds all of it when any source changed. Without mypyc or a C compiler, or when the
+build fails, it says so and leaves the Python sources in use (exit 0): the compiled build is only
+ever a faster way to run the same code (gait_common/compiled.py).
+
+    .venv/bin/python scripts/compile_cores.py [--force] [--remove]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = ROOT / "src"
+PACKAGES = ("gait_common", "gait_phase", "orthosis_sim", "pi2aan_controller", "training_session")
+
+# numpy's stubs are not needed: numpy values are plain objects to the compiled code.
+MYPY_INI = """[mypy]
+ignore_missing_imports = True
+follow_imports = silent
+warn_unused_ignores = False
+"""
+
+# Built in a child process so that setuptools' output can be kept and shown only on failure.
+BUILD = """
+import sys
+from setuptools import setup
+from mypyc.build import mypycify
+files = sys.argv[1:]
+sys.argv = [sys.argv[0]]
+setup(name="pi2aan_compiled_cores", ext_modules=mypycify(["--config-file", "mypy.ini", *files], opt_level="3"),
+      script_args=["build_ext", "--inplace"])
+"""
+
+
+def say(msg: str) -> None:
+    print(f"compile_cores: {msg}", file=sys.stderr)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--force", action="store_true", help="rebuild even if the build matches the sources")
+    ap.add_argument("--remove", action="store_true", help="remove the build (the sources run as they are)")
+    a = ap.parse_args()
+    sys.path[:0] = [str(SRC / p) for p in PACKAGES]
+    from gait_common.compiled import MANIFEST, MODULES, compiled_dir, source_digest
+
+    out = compiled_dir()
+    if a.remove:
+        shutil.rmtree(out, ignore_errors=True)
+        say(f"removed {out}")
+        return 0
+    sources = {m: SRC / m.split(".")[0] / (m.replace(".", "/") + ".py") for m in MODULES}
+    want = {m: {"source": str(p), "sha256": source_digest(p)} for m, p in sources.items()}
+    try:
+        have = json.loads((out / MANIFEST).read_text())
+        if not a.force and have.get("python") == sys.version and have.get("modules") == want:
+            return 0
+    except (OSError, ValueError):
+        pass
+    try:
+        import mypy.version
+    except ImportError:
+        mypy = None
+    if mypy is None or importlib.util.find_spec("mypyc") is None:
+        say("mypyc is not installed: the cores run as Python sources")
+        return 0
+    cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(cc) is None:
+        say(f"no C compiler ({cc}): the cores run as Python sources")
+        return 0
+    shutil.rmtree(out, ignore_errors=True)  # never a build that does not match the sources
+    t0 = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="compile_cores_") as tmp:
+        (Path(tmp) / "mypy.ini").write_text(MYPY_INI)
+        for m in MODULES:  # build_ext --inplace writes each module's shim into <package>/
+            (Path(tmp) / m.split(".")[0]).mkdir(exist_ok=True)
+        env = dict(os.environ, MYPYPATH=os.pathsep.join(str(SRC / p) for p in PACKAGES),
+                   CFLAGS=os.environ.get("CFLAGS", "") + " -Wno-tautological-compare")
+        r = subprocess.run([sys.executable, "-c", BUILD, *map(str, sources.values())], cwd=tmp, env=env,
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            text = (r.stdout + r.stderr).splitlines()
+            lines = [ln for ln in text if ln.startswith("error") or ": error:" in ln] or text
+            say("the build failed, so the cores run as Python sources:\n  " + "\n  ".join(lines[-20:]))
+            return 0
+        staging = Path(tmp) / "out"
+        for so in Path(tmp).rglob("*" + sysconfig.get_config_var("EXT_SUFFIX")):
+            rel = so.relative_to(tmp)
+            if rel.parts[0] in ("build", "out"):
+                continue
+            (staging / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(so, staging / rel)
+        manifest = {"python": sys.version, "mypy": mypy.version.__version__, "modules": want}
+        (staging / MANIFEST).write_text(json.dumps(manifest, indent=1))
+        shutil.move(str(staging), str(out))
+    say(f"compiled {len(MODULES)} core modules with mypyc {mypy.version.__version__} into {out} "
+        f"in {time.monotonic() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""The per-sample cores, optionally compiled by mypyc: the same Python source, run as C.
+
+The cores stay plain Python: every equation is written once, in the ``.py`` files, and runs as it
+is. ``scripts/compile_cores.py`` (called by ``scripts/setup_venv.sh``) can also compile the modules
+of :data:`MODULES` with mypyc — mypy's own compiler, which the mypy and black projects ship their
+releases with — into ``<venv>/compiled/``. A package whose ``__init__`` calls :func:`use_compiled`
+then imports those modules from there, and the rest of the package from its sources.
+
+Compiled code computes bit for bit what the interpreter computes (IEEE doubles, the same libm,
+Python's semantics for ``%``, ``round`` and ``int``; ``tests/workspace/test_compiled.py`` checks a
+closed-loop run both ways), so the node graph, the study and the tests give the same numbers either
+way; only the speed differs (docs/study.md, "Speed and scaling").
+
+The compiled modules are used only all together and only while they match their sources: the
+build writes a manifest of each source's SHA-256, and if any source has changed since (or
+``PI2AAN_PURE_PYTHON=1`` is set, or there is no build), every package imports its sources, with a
+warning in the stale case. Mixing is never allowed, since compiled modules call each other's
+classes natively.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import sys
+import warnings
+from functools import lru_cache
+from pathlib import Path
+from typing import Mapping
+
+__all__ = ["MODULES", "PURE_ENV", "build_status", "compiled_dir", "compiled_status", "use_compiled"]
+
+#: the modules of the per-sample path (closed_loop.py's order: simulation, estimator, learner,
+#: impedance law), compiled together so that they call each other natively. Modules whose cost is
+#: numpy's (per-stride or per-session work) or that the graph alone uses are left as they are.
+MODULES: tuple[str, ...] = (
+    "gait_phase.oscillator",
+    "gait_phase.compensator",
+    "gait_phase.convergence",
+    "gait_phase.segmentation",
+    "gait_phase.estimator",
+    "orthosis_sim.plant",
+    "orthosis_sim.events",
+    "orthosis_sim.human",
+    "orthosis_sim.simulation",
+    "pi2aan_controller.impedance",
+    "pi2aan_controller.target",
+    "pi2aan_controller.pi2",
+    "pi2aan_controller.learning_loop",
+    "pi2aan_controller.impedance_loop",
+    "training_session.baseline",
+    "training_session.closed_loop",
+)
+
+#: set to 1 to run the Python sources even where a compiled build exists
+PURE_ENV = "PI2AAN_PURE_PYTHON"
+
+MANIFEST = "manifest.json"
+
+
+def compiled_dir() -> Path:
+    """Where this interpreter's build lives: ``<venv>/compiled`` (the build is specific to it)."""
+    return Path(sys.prefix) / "compiled"
+
+
+def source_digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@lru_cache(maxsize=1)
+def compiled_status() -> tuple[bool, str]:
+    """(use the build?, why): decided once per process, for every package alike."""
+    return build_status(compiled_dir(), os.environ)
+
+
+def build_status(d: Path, env: Mapping[str, str]) -> tuple[bool, str]:
+    """Whether the build in ``d`` may be used: it exists, is for this interpreter and these
+    modules, every source still has the digest it was built from, and ``env`` does not ask for
+    the sources."""
+    if env.get(PURE_ENV, "") not in ("", "0"):
+        return False, f"{PURE_ENV} is set"
+    try:
+        manifest = json.loads((d / MANIFEST).read_text())
+    except FileNotFoundError:
+        return False, f"no compiled build in {d}"
+    except (OSError, ValueError) as exc:
+        return False, f"{d / MANIFEST} is unreadable ({exc})"
+    if manifest.get("python") != sys.version or manifest.get("modules", {}).keys() != set(MODULES):
+        return False, f"the build in {d} is for another interpreter or module list"
+    for module, entry in manifest["modules"].items():
+        source = Path(entry["source"])
+        try:
+            current = source_digest(source)
+        except OSError:
+            current = ""
+        if current != entry["sha256"]:
+            warnings.warn(
+                f"compiled cores in {d} are out of date: {source} changed since they were built; "
+                "running the Python sources (scripts/setup_venv.sh recompiles)",
+                RuntimeWarning, stacklevel=3,
+            )
+            return False, f"{source} changed since the build"
+    return True, f"compiled build in {d}"
+
+
+def use_compiled(package: str, path: list[str]) -> list[str]:
+    """A package's ``__path__`` with the compiled build in front of its sources, if it is used.
+
+    Call as ``__path__ = use_compiled(__name__, __path__)`` at the top of the package's
+    ``__init__``, before it imports its own modules."""
+    ok, _ = compiled_status()
+    if not ok:
+        return path
+    d = compiled_dir()
+    if str(d) not in sys.path:
+        sys.path.append(str(d))  # the build's shared library is a top-level module
+    return [str(d / package), *path]
