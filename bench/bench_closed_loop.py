@@ -9,8 +9,9 @@ it scales with subjects on this machine — and the study issue's figure: 10 sub
 protocol (Sec. III-C's 71 minutes each), in wall seconds against one minute.
 
 Prints `figure | value | limit | ratio`; the limit is the issue's goal for the in-process study
-(≥ 2000× real time on this machine), and the alternative is the plant alone (bench_sim.py's
-figure, measured here again in the same run).
+(≥ 2000× real time on this machine), and the alternatives are the plant alone (bench_sim.py's
+figure, measured here again in the same run) and, where the compiled cores are in use
+(gait_common.compiled), the same warm loop run from the Python sources in a second process.
 
     .venv/bin/python bench/bench_closed_loop.py [--seconds 200] [--subjects 1 2 10]
 """
