@@ -2,7 +2,7 @@
 """Compile the per-sample cores (gait_common.compiled.MODULES) with mypyc into <venv>/compiled.
 
 Run by scripts/setup_venv.sh with the venv's Python. Does nothing when the build matches the
-sources; rebuilds all of it when any source changed. Without mypyc or a C compiler, or when the
+sources, the interpreter and the mypy version; rebuilds all of it when any of them changed. Without mypyc or a C compiler, or when the
 build fails, it says so and leaves the Python sources in use (exit 0): the compiled build is only
 ever a faster way to run the same code (gait_common/compiled.py).
 
@@ -21,6 +21,7 @@ import sys
 import sysconfig
 import tempfile
 import time
+from importlib import metadata
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,18 +67,20 @@ def main() -> int:
     sources = {m: SRC / m.split(".")[0] / (m.replace(".", "/") + ".py") for m in MODULES}
     want = {m: {"source": str(p), "sha256": source_digest(p)} for m, p in sources.items()}
     try:
+        version = metadata.version("mypy")
+    except metadata.PackageNotFoundError:
+        version = None
+    if version is None or importlib.util.find_spec("mypyc") is None:
+        shutil.rmtree(out, ignore_errors=True)  # its run-time library (librt) comes with mypy
+        say("mypyc is not installed: the cores run as Python sources")
+        return 0
+    try:
         have = json.loads((out / MANIFEST).read_text())
-        if not a.force and have.get("python") == sys.version and have.get("modules") == want:
+        if (not a.force and have.get("python") == sys.version and have.get("mypy") == version
+                and have.get("modules") == want):
             return 0
     except (OSError, ValueError):
         pass
-    try:
-        import mypy.version
-    except ImportError:
-        mypy = None
-    if mypy is None or importlib.util.find_spec("mypyc") is None:
-        say("mypyc is not installed: the cores run as Python sources")
-        return 0
     cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
     if shutil.which(cc) is None:
         say(f"no C compiler ({cc}): the cores run as Python sources")
@@ -104,10 +107,10 @@ def main() -> int:
                 continue
             (staging / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(so, staging / rel)
-        manifest = {"python": sys.version, "mypy": mypy.version.__version__, "modules": want}
+        manifest = {"python": sys.version, "mypy": version, "modules": want}
         (staging / MANIFEST).write_text(json.dumps(manifest, indent=1))
         shutil.move(str(staging), str(out))
-    say(f"compiled {len(MODULES)} core modules with mypyc {mypy.version.__version__} into {out} "
+    say(f"compiled {len(MODULES)} core modules with mypyc {version} into {out} "
         f"in {time.monotonic() - t0:.0f} s")
     return 0
 
