@@ -31,9 +31,10 @@ from typing import Mapping
 
 __all__ = ["MODULES", "PURE_ENV", "build_status", "compiled_dir", "compiled_status", "use_compiled"]
 
-#: the modules of the per-sample path (closed_loop.py's order: simulation, estimator, learner,
-#: impedance law), compiled together so that they call each other natively. Modules whose cost is
-#: numpy's (per-stride or per-session work) or that the graph alone uses are left as they are.
+#: the modules of the per-sample path (the closed loop's simulation, phase estimator, learner loop
+#: and impedance law), by package, compiled together so that they call each other natively.
+#: Modules whose cost is numpy's (per-stride or per-session work: the learners, the analysis) or
+#: that only the graph uses (the nodes) are left as they are.
 MODULES: tuple[str, ...] = (
     "gait_phase.oscillator",
     "gait_phase.compensator",

@@ -21,10 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .baseline import BaselineShape, _interp_periodic, stride_perturbation
+from .config import SimConfig, SimNodeConfig
 from .events import FootSwitchModel, SwitchTimeline
 from .human import MotorLearner, Subject
 from .plant import AnklePlant
-from .config import SimConfig, SimNodeConfig
 
 __all__ = ["SimConfig", "SimNodeConfig", "SensorSample", "Simulation"]
 
