@@ -50,7 +50,7 @@ def main() -> int:
     if a.loop_only:
         print(wall)
         return 0
-    compiled, why = compiled_status()
+    compiled, why, _ = compiled_status()
     build = "compiled cores" if compiled else "Python sources"
     print(f"# the cores run as: {why}")
 

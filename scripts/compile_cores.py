@@ -12,6 +12,7 @@ ever a faster way to run the same code (gait_common/compiled.py).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import importlib.util
 import json
 import os
@@ -27,6 +28,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
 PACKAGES = ("gait_common", "gait_phase", "orthosis_sim", "pi2aan_controller", "training_session")
+KEEP_OLD_BUILDS = 2  # earlier builds kept for processes that started with them (gait_common.compiled)
 
 # numpy's stubs are not needed: numpy values are plain objects to the compiled code.
 MYPY_INI = """[mypy]
@@ -81,12 +83,15 @@ def main() -> int:
             return 0
     except (OSError, ValueError):
         pass
+    # From here on the manifest does not describe the sources: drop it, so that no process uses or
+    # warns about the old build; the build directories themselves stay for processes using them.
+    (out / MANIFEST).unlink(missing_ok=True)
     cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
     if shutil.which(cc) is None:
         say(f"no C compiler ({cc}): the cores run as Python sources")
         return 0
-    shutil.rmtree(out, ignore_errors=True)  # never a build that does not match the sources
     t0 = time.monotonic()
+    build_id = hashlib.sha256(json.dumps([sys.version, version, want], sort_keys=True).encode()).hexdigest()[:16]
     with tempfile.TemporaryDirectory(prefix="compile_cores_") as tmp:
         (Path(tmp) / "mypy.ini").write_text(MYPY_INI)
         for m in MODULES:  # build_ext --inplace writes each module's shim into <package>/
@@ -107,13 +112,19 @@ def main() -> int:
                 continue
             (staging / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(so, staging / rel)
-        manifest = {"python": sys.version, "mypy": version, "modules": want}
-        (staging / MANIFEST).write_text(json.dumps(manifest, indent=1))
-        shutil.move(str(staging), str(out))
-    say(f"compiled {len(MODULES)} core modules with mypyc {version} into {out} "
+        out.mkdir(parents=True, exist_ok=True)
+        shutil.rmtree(out / build_id, ignore_errors=True)  # a --force rebuild of the same sources
+        shutil.move(str(staging), str(out / build_id))
+    manifest = {"python": sys.version, "mypy": version, "build": build_id, "modules": want}
+    tmp_manifest = out / (MANIFEST + ".tmp")
+    tmp_manifest.write_text(json.dumps(manifest, indent=1))
+    os.replace(tmp_manifest, out / MANIFEST)  # readers see the old manifest or the new one
+    builds = sorted((d for d in out.iterdir() if d.is_dir() and d.name != build_id), key=lambda d: d.stat().st_mtime)
+    for old in builds[:-KEEP_OLD_BUILDS] if len(builds) > KEEP_OLD_BUILDS else []:
+        shutil.rmtree(old, ignore_errors=True)
+    say(f"compiled {len(MODULES)} core modules with mypyc {version} into {out / build_id} "
         f"in {time.monotonic() - t0:.0f} s")
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -59,7 +59,7 @@ def test_the_build_is_in_use_where_it_can_be_built():
     """setup_venv.sh compiles the cores where mypyc and a C compiler exist: then they are used."""
     if not _can_compile():
         pytest.skip("no mypyc or no C compiler here: the sources run as they are")
-    ok, why = compiled_status()
+    ok, why, _ = compiled_status()
     assert ok, f"the compiled cores are not in use ({why}): run scripts/setup_venv.sh"
     import gait_phase.oscillator
     import training_session.closed_loop
@@ -80,9 +80,9 @@ def test_compiled_and_python_sources_compute_the_same_bits():
 
 def _fake_build(tmp_path: Path, sources: dict[str, Path]) -> Path:
     d = tmp_path / "compiled"
-    d.mkdir()
+    (d / "b1").mkdir(parents=True)
     modules = {m: {"source": str(p), "sha256": source_digest(p)} for m, p in sources.items()}
-    (d / MANIFEST).write_text(json.dumps({"python": sys.version, "mypy": "x", "modules": modules}))
+    (d / MANIFEST).write_text(json.dumps({"python": sys.version, "mypy": "x", "build": "b1", "modules": modules}))
     return d
 
 
@@ -94,28 +94,32 @@ def test_a_build_is_used_only_while_every_source_matches(tmp_path):
         p.write_text(f"# {m}\n")
         sources[m] = p
     d = _fake_build(tmp_path, sources)
-    assert build_status(d, {}) == (True, f"compiled build in {d}")
-    assert build_status(d, {PURE_ENV: "1"}) == (False, f"{PURE_ENV} is set")
+    assert build_status(d, {}) == (True, f"compiled build {d / 'b1'}", d / "b1")
+    assert build_status(d, {PURE_ENV: "1"}) == (False, f"{PURE_ENV} is set", None)
     assert build_status(d, {PURE_ENV: "0"})[0]
     edited = sources[MODULES[3]]
     edited.write_text("# edited after the build\n")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        ok, why = build_status(d, {})
-    assert not ok and str(edited) in why
+        ok, why, build = build_status(d, {})
+    assert not ok and build is None and str(edited) in why
     assert any("out of date" in str(w.message) and str(edited) in str(w.message) for w in caught)
 
 
 def test_no_build_a_foreign_build_or_a_broken_manifest_means_the_sources(tmp_path):
-    assert build_status(tmp_path / "nothing", {}) == (False, f"no compiled build in {tmp_path / 'nothing'}")
+    assert build_status(tmp_path / "nothing", {}) == (False, f"no compiled build in {tmp_path / 'nothing'}", None)
     d = tmp_path / "c"
     d.mkdir()
     (d / MANIFEST).write_text("{not json")
-    ok, why = build_status(d, {})
+    ok, why, _ = build_status(d, {})
     assert not ok and "unreadable" in why
     (d / MANIFEST).write_text(json.dumps({"python": "2.7", "modules": {}}))
-    ok, why = build_status(d, {})
+    ok, why, _ = build_status(d, {})
     assert not ok and "another interpreter" in why
+    modules = {m: {"source": "x", "sha256": "y"} for m in MODULES}
+    (d / MANIFEST).write_text(json.dumps({"python": sys.version, "build": "gone", "modules": modules}))
+    ok, why, _ = build_status(d, {})
+    assert not ok and "missing" in why
 
 
 def test_the_manifest_names_each_compiled_module_with_its_source_digest():

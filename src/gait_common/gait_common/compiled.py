@@ -15,7 +15,9 @@ The compiled modules are used only all together and only while they match their 
 build writes a manifest of each source's SHA-256, and if any source has changed since (or
 ``PI2AAN_PURE_PYTHON=1`` is set, or there is no build), every package imports its sources, with a
 warning in the stale case. Mixing is never allowed, since compiled modules call each other's
-classes natively.
+classes natively. So each build lives in a directory of its own (``<venv>/compiled/<build>/``) that
+a rebuild does not touch: a process that read the manifest before the rebuild goes on importing
+from the build it started with. The newest few builds are kept (``compile_cores.py`` prunes).
 """
 
 from __future__ import annotations
@@ -70,25 +72,28 @@ def source_digest(path: Path) -> str:
 
 
 @lru_cache(maxsize=1)
-def compiled_status() -> tuple[bool, str]:
-    """(use the build?, why): decided once per process, for every package alike."""
+def compiled_status() -> tuple[bool, str, Path | None]:
+    """(use the build?, why, its directory): decided once per process, for every package alike."""
     return build_status(compiled_dir(), os.environ)
 
 
-def build_status(d: Path, env: Mapping[str, str]) -> tuple[bool, str]:
-    """Whether the build in ``d`` may be used: it exists, is for this interpreter and these
-    modules, every source still has the digest it was built from, and ``env`` does not ask for
-    the sources."""
+def build_status(d: Path, env: Mapping[str, str]) -> tuple[bool, str, Path | None]:
+    """Whether the build that ``d``'s manifest names may be used: it exists, is for this interpreter
+    and these modules, every source still has the digest it was built from, and ``env`` does not
+    ask for the sources."""
     if env.get(PURE_ENV, "") not in ("", "0"):
-        return False, f"{PURE_ENV} is set"
+        return False, f"{PURE_ENV} is set", None
     try:
         manifest = json.loads((d / MANIFEST).read_text())
     except FileNotFoundError:
-        return False, f"no compiled build in {d}"
+        return False, f"no compiled build in {d}", None
     except (OSError, ValueError) as exc:
-        return False, f"{d / MANIFEST} is unreadable ({exc})"
+        return False, f"{d / MANIFEST} is unreadable ({exc})", None
     if manifest.get("python") != sys.version or manifest.get("modules", {}).keys() != set(MODULES):
-        return False, f"the build in {d} is for another interpreter or module list"
+        return False, f"the build in {d} is for another interpreter or module list", None
+    build = d / str(manifest.get("build", ""))
+    if not manifest.get("build") or not build.is_dir():
+        return False, f"the build that {d / MANIFEST} names is missing", None
     for module, entry in manifest["modules"].items():
         source = Path(entry["source"])
         try:
@@ -101,8 +106,8 @@ def build_status(d: Path, env: Mapping[str, str]) -> tuple[bool, str]:
                 "running the Python sources (scripts/setup_venv.sh recompiles)",
                 RuntimeWarning, stacklevel=3,
             )
-            return False, f"{source} changed since the build"
-    return True, f"compiled build in {d}"
+            return False, f"{source} changed since the build", None
+    return True, f"compiled build {build}", build
 
 
 def use_compiled(package: str, path: list[str]) -> list[str]:
@@ -110,10 +115,9 @@ def use_compiled(package: str, path: list[str]) -> list[str]:
 
     Call as ``__path__ = use_compiled(__name__, __path__)`` at the top of the package's
     ``__init__``, before it imports its own modules."""
-    ok, _ = compiled_status()
-    if not ok:
+    ok, _, build = compiled_status()
+    if not ok or build is None:
         return path
-    d = compiled_dir()
-    if str(d) not in sys.path:
-        sys.path.append(str(d))  # the build's shared library is a top-level module
-    return [str(d / package), *path]
+    if str(build) not in sys.path:
+        sys.path.append(str(build))  # the build's shared library is a top-level module
+    return [str(build / package), *path]
