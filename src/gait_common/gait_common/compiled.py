@@ -104,7 +104,7 @@ def build_status(d: Path, env: Mapping[str, str]) -> tuple[bool, str, Path | Non
             warnings.warn(
                 f"compiled cores in {d} are out of date: {source} changed since they were built; "
                 "running the Python sources (scripts/setup_venv.sh recompiles)",
-                RuntimeWarning, stacklevel=3,
+                RuntimeWarning, stacklevel=4,  # the package __init__ that asked (via use_compiled)
             )
             return False, f"{source} changed since the build", None
     return True, f"compiled build {build}", build
