@@ -2,9 +2,10 @@
 """Compile the per-sample cores (gait_common.compiled.MODULES) with mypyc into <venv>/compiled.
 
 Run by scripts/setup_venv.sh with the venv's Python. Does nothing when the build matches the
-sources, the interpreter and the mypy version; rebuilds all of it when any of them changed. Without mypyc or a C compiler, or when the
-build fails, it says so and leaves the Python sources in use (exit 0): the compiled build is only
-ever a faster way to run the same code (gait_common/compiled.py).
+sources, the interpreter and the mypy version; rebuilds all of it when any of them changed.
+Without mypyc or a C compiler, or when the build fails (a type error in a compiled module, say),
+it says so and leaves the Python sources in use (exit 0): the compiled build is only ever a faster
+way to run the same code (gait_common/compiled.py).
 
     .venv/bin/python scripts/compile_cores.py [--force] [--remove]
 """
@@ -30,7 +31,8 @@ SRC = ROOT / "src"
 PACKAGES = ("gait_common", "gait_phase", "orthosis_sim", "pi2aan_controller", "training_session")
 KEEP_OLD_BUILDS = 2  # earlier builds kept for processes that started with them (gait_common.compiled)
 
-# numpy's stubs are not needed: numpy values are plain objects to the compiled code.
+# Only the compiled modules' own type errors stop the build (follow_imports = silent); the
+# modules they import are read for their types but not judged.
 MYPY_INI = """[mypy]
 ignore_missing_imports = True
 follow_imports = silent
