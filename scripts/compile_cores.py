@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import hashlib
-import importlib.util
 import json
 import os
 import shutil
@@ -61,23 +60,22 @@ def main() -> int:
     ap.add_argument("--remove", action="store_true", help="remove the build (the sources run as they are)")
     a = ap.parse_args()
     sys.path[:0] = [str(SRC / p) for p in PACKAGES]
-    from gait_common.compiled import MANIFEST, MODULES, compiled_dir, source_digest
+    from gait_common.compiled import MANIFEST, MODULES, compiled_dir, missing_build_tool, source_digest, source_path
 
     out = compiled_dir()
     if a.remove:
         shutil.rmtree(out, ignore_errors=True)
         say(f"removed {out}")
         return 0
-    sources = {m: SRC / m.split(".")[0] / (m.replace(".", "/") + ".py") for m in MODULES}
+    sources = {m: source_path(SRC, m) for m in MODULES}
     want = {m: {"source": str(p), "sha256": source_digest(p)} for m, p in sources.items()}
     try:
         version = metadata.version("mypy")
     except metadata.PackageNotFoundError:
         version = None
-    if version is None or importlib.util.find_spec("mypyc") is None:
+    missing = "mypyc is not installed" if version is None else missing_build_tool()
+    if missing == "mypyc is not installed":
         shutil.rmtree(out, ignore_errors=True)  # its run-time library (librt) comes with mypy
-        say("mypyc is not installed: the cores run as Python sources")
-        return 0
     try:
         have = json.loads((out / MANIFEST).read_text())
         if (not a.force and have.get("python") == sys.version and have.get("mypy") == version
@@ -88,9 +86,8 @@ def main() -> int:
     # From here on the manifest does not describe the sources: drop it, so that no process uses or
     # warns about the old build; the build directories themselves stay for processes using them.
     (out / MANIFEST).unlink(missing_ok=True)
-    cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
-    if shutil.which(cc) is None:
-        say(f"no C compiler ({cc}): the cores run as Python sources")
+    if missing is not None:
+        say(f"{missing}: the cores run as Python sources")
         return 0
     t0 = time.monotonic()
     build_id = hashlib.sha256(json.dumps([sys.version, version, want], sort_keys=True).encode()).hexdigest()[:16]

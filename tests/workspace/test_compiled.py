@@ -8,10 +8,8 @@ sources, each in a fresh process, and compares every torque, phase and learning 
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 import os
-import shutil
 import subprocess
 import sys
 import sysconfig
@@ -20,7 +18,8 @@ from pathlib import Path
 
 import pytest
 
-from gait_common.compiled import MANIFEST, MODULES, PURE_ENV, build_status, compiled_status, source_digest
+from gait_common.compiled import (MANIFEST, MODULES, PURE_ENV, build_status, compiled_status, missing_build_tool,
+                                  source_digest, source_path)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -49,16 +48,11 @@ def _run(pure: bool) -> list[str]:
     return r.stdout.split()
 
 
-def _can_compile() -> bool:
-    if importlib.util.find_spec("mypyc") is None:
-        return False
-    return shutil.which((sysconfig.get_config_var("CC") or "cc").split()[0]) is not None
-
-
 def test_the_build_is_in_use_where_it_can_be_built():
     """setup_venv.sh compiles the cores where mypyc and a C compiler exist: then they are used."""
-    if not _can_compile():
-        pytest.skip("no mypyc or no C compiler here: the sources run as they are")
+    missing = missing_build_tool()
+    if missing is not None:
+        pytest.skip(f"{missing} here: the sources run as they are")
     ok, why, _ = compiled_status()
     assert ok, f"the compiled cores are not in use ({why}): run scripts/setup_venv.sh"
     import gait_phase.oscillator
@@ -129,5 +123,5 @@ def test_the_manifest_names_each_compiled_module_with_its_source_digest():
 
     manifest = json.loads((compiled_dir() / MANIFEST).read_text())
     for m in MODULES:
-        src = ROOT / "src" / m.split(".")[0] / (m.replace(".", "/") + ".py")
+        src = source_path(ROOT / "src", m)
         assert manifest["modules"][m] == {"source": str(src), "sha256": hashlib.sha256(src.read_bytes()).hexdigest()}

@@ -23,15 +23,18 @@ from the build it started with. The newest few builds are kept (``compile_cores.
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import json
 import os
+import shutil
 import sys
+import sysconfig
 import warnings
 from functools import lru_cache
 from pathlib import Path
 from typing import Mapping
 
-__all__ = ["MODULES", "PURE_ENV", "build_status", "compiled_dir", "compiled_status", "use_compiled"]
+__all__ = ["MODULES", "PURE_ENV", "build_status", "compiled_dir", "compiled_status", "missing_build_tool", "source_path", "use_compiled"]
 
 #: the modules of the per-sample path (the closed loop's simulation, phase estimator, learner loop
 #: and impedance law), by package, compiled together so that they call each other natively.
@@ -69,6 +72,21 @@ def compiled_dir() -> Path:
 
 def source_digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def source_path(src: Path, module: str) -> Path:
+    """The source of ``module`` in the workspace's ``src/`` (``src/<package>/<package>/<module>.py``)."""
+    return src / module.split(".")[0] / (module.replace(".", "/") + ".py")
+
+
+def missing_build_tool() -> str | None:
+    """What the build lacks here, if anything: mypyc or a C compiler (None: it can be built)."""
+    if importlib.util.find_spec("mypyc") is None:
+        return "mypyc is not installed"
+    cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
+    if shutil.which(cc) is None:
+        return f"no C compiler ({cc})"
+    return None
 
 
 @lru_cache(maxsize=1)
