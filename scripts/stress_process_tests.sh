@@ -55,16 +55,13 @@ mkdir -p "$out"
 busy=()
 current=""  # the running pytest
 # pytest with rclpy contexts open ignores SIGINT and SIGTERM (rclpy's handlers), and its node
-# processes run in sessions of their own: on Ctrl-C end it, then them, by pid.
+# processes run in sessions of their own: on Ctrl-C freeze it, note its children, kill it, then
+# end their process groups, all by pid.
 stop_current() {
     [ -n "$current" ] || return 0
     local kids pid
+    kill -STOP "$current" 2>/dev/null || true  # frozen, it starts no further node while we look
     kids="$(ps -o pid= --ppid "$current" 2>/dev/null || true)"
-    kill -TERM "$current" 2>/dev/null || true
-    for _ in 1 2 3 4 5; do
-        kill -0 "$current" 2>/dev/null || break
-        sleep 1
-    done
     kill -KILL "$current" 2>/dev/null || true
     for pid in $kids; do
         kill -TERM -- "-$pid" 2>/dev/null || kill -TERM "$pid" 2>/dev/null || true
@@ -85,7 +82,7 @@ cleanup() {
     done
 }
 trap cleanup EXIT
-trap 'stop_current; exit 130' INT TERM
+trap 'stop_current; interrupted=1; report; exit 130' INT TERM
 for _ in $(seq 1 "$N"); do
     python3 -c 'while True: pass' &
     busy+=("$!")
@@ -121,12 +118,29 @@ if not found:
 PY
 }
 
-echo "stress_process_tests: $K repetitions, $N busy loops, logs in $out"
-echo "files: ${FILES[*]}"
-start_all=$(date +%s)
 results=()
 failures=()
 passed=0
+interrupted=0
+start_all=$(date +%s)
+# The summary; on a signal, of the repetitions completed so far.
+report() {
+    local wall=$(( $(date +%s) - start_all )) done=${#results[@]}
+    echo
+    echo "==== results ($N busy loops, wall time ${wall} s) ===="
+    [ "$done" -eq 0 ] || printf '%s\n' "${results[@]}"
+    [ "$interrupted" -eq 0 ] || echo "(interrupted after $done of $K repetitions)"
+    echo "==== failed tests ===="
+    if [ "${#failures[@]}" -eq 0 ]; then
+        echo "none"
+    else
+        printf '%s\n' "${failures[@]}"
+    fi
+    echo "$passed of $K repetitions passed"
+}
+
+echo "stress_process_tests: $K repetitions, $N busy loops, logs in $out"
+echo "files: ${FILES[*]}"
 for r in $(seq 1 "$K"); do
     t0=$(date +%s)
     "$py" -m pytest -p no:cacheprovider -q -rfE --junitxml="$out/rep$r.xml" "${FILES[@]}" "${extra[@]}" \
@@ -151,16 +165,5 @@ for r in $(seq 1 "$K"); do
     results+=("$line")
     echo "$line"
 done
-wall=$(( $(date +%s) - start_all ))
-
-echo
-echo "==== results ($N busy loops, wall time ${wall} s) ===="
-printf '%s\n' "${results[@]}"
-echo "==== failed tests ===="
-if [ "${#failures[@]}" -eq 0 ]; then
-    echo "none"
-else
-    printf '%s\n' "${failures[@]}"
-fi
-echo "$passed of $K repetitions passed"
+report
 [ "$passed" -eq "$K" ]
