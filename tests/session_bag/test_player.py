@@ -87,26 +87,21 @@ def test_player_node_replays_bytes_and_clock(bag, procs):
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL), raw=True)
         node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), 100)
-        # The player does not wait for its writers to match: it sleeps wait_subscribers_s after creating
-        # them, then plays, and a volatile writer never delivers what it published before it matched
-        # our readers. Our readers exist before the player starts, so matching needs only the player's
-        # discovery of this participant (a lost announcement is repaired at the next 1 s heartbeat);
-        # 10 s leaves room for that on a loaded machine. (A fixed wait all the same: the node should
-        # wait for matched subscriptions with a deadline instead.)
-        # It also exits right after its last publish, destroying its writers. With rmw_fastrtps's default
-        # ASYNCHRONOUS publication a sender thread sends later, and on a loaded machine the last
-        # messages were still queued at exit and never sent (a stress run saw the player log "played
-        # 201 messages" and the test wait in vain for them). SYNCHRONOUS sends each one within
-        # publish(). (The node should wait for its messages to be acknowledged before it exits.)
+        # Every message must arrive: the player waits (deadline wait_subscribers_s) for our readers to
+        # match before it plays and (deadline ack_timeout_s) for them to acknowledge before it exits.
+        # Without the second wait a stress run lost the last message about one run in five.
         proc = procs.start("session_player", "--ros-args", "-p", f"bag:={bag}", "-p", "rate:=4.0",
-                           "-p", "wait_subscribers_s:=10.0", env={"RMW_FASTRTPS_PUBLICATION_MODE": "SYNCHRONOUS"})
+                           "-p", "wait_subscribers_s:=30.0")
         try:
             wait_until(lambda: proc.poll() is not None and len(got) >= 200, DDS_TIMEOUT,
                        "the player to replay the bag and exit",
                        spin=lambda: ex.spin_once(timeout_sec=0.05))
         except AssertionError as exc:
+            have = {bytes(g) for g in got}
+            missing = [i for i in range(200) if _float64(i) not in have]
             raise AssertionError(f"{exc} (player exit code {proc.poll()}, {len(got)} of 200 /impedance/gain, "
-                                 f"{len(states)} /session/state, {len(clocks)} /clock)\n{procs.output(proc)}") from None
+                                 f"missing {missing[:10]}, {len(states)} /session/state, {len(clocks)} /clock)\n"
+                                 f"{procs.output(proc)}") from None
         assert proc.returncode == 0, procs.output(proc)
         assert [bytes(g) for g in got] == [_float64(i) for i in range(200)]
         assert len(states) == 1

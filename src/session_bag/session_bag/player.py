@@ -28,7 +28,14 @@ class PlayerConfig(Config):
     publish_clock: bool = param(True, doc="publish /clock with the bag time (the recorded /clock is not replayed)")
     start_offset_s: float = param(0.0, lo=0.0, doc="skip this much of the bag's start", unit="s")
     wait_subscribers_s: float = param(
-        1.0, lo=0.0, hi=60.0, doc="wait this long (wall) after creating publishers, for subscribers to match", unit="s"
+        2.0,
+        lo=0.0,
+        hi=60.0,
+        doc="deadline (wall) for the subscribers in the graph to match before playback starts",
+        unit="s",
+    )
+    ack_timeout_s: float = param(
+        5.0, lo=0.0, hi=60.0, doc="deadline (wall) for subscribers to acknowledge the last messages at exit", unit="s"
     )
 
     def check(self) -> None:

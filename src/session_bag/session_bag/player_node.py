@@ -3,6 +3,13 @@
 The raw CDR bytes of the bag are published as they are (never re-serialised), with the QoS the
 bag recorded as offered (latched topics transient-local). A playback thread sleeps until each
 message is due; the node exits when the bag ends.
+
+Nothing is lost at either end of a playback. Before the first message the player waits (with a
+deadline) until every subscriber the graph knows of on its topics is matched by its writer: a
+reliable writer owes a matched reader everything published after the match, even if the reader
+learns of the writer later. Before exiting it waits (with a deadline) for every reliable writer's
+messages to be acknowledged: a reader that learns of a writer's end before it has handled the last
+DATA drops it, which a loaded machine showed as the last message missing about one run in five.
 """
 
 from __future__ import annotations
@@ -13,6 +20,7 @@ import time
 from typing import Any
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -33,7 +41,7 @@ when the bag ends.
 
 parameters (section session_player:):
   bag (str), rate (float, 1.0, in (0, 10000]), publish_clock (bool, true),
-  start_offset_s (float, 0.0), wait_subscribers_s (float, 1.0)
+  start_offset_s (float, 0.0), wait_subscribers_s (float, 2.0), ack_timeout_s (float, 5.0)
 """
 
 
@@ -72,9 +80,45 @@ class SessionPlayer(Node):
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
 
+    def _all_publishers(self) -> dict[str, Any]:
+        pubs = dict(self.pubs)
+        if self.clock_pub is not None:
+            pubs["/clock"] = self.clock_pub
+        return pubs
+
+    def _subscribers_matched(self) -> bool:
+        """Some subscriber is matched, and every one the graph knows of on our topics is."""
+        matched = 0
+        for pub in self._all_publishers().values():
+            have = pub.get_subscription_count()
+            if have < self.count_subscribers(pub.topic_name):
+                return False
+            matched += have
+        return matched > 0
+
+    def _wait_for_subscribers(self) -> bool:
+        """Wait until subscribers match or the deadline passes; False when asked to stop."""
+        deadline = time.monotonic() + self.cfg.wait_subscribers_s
+        while not self._subscribers_matched():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                self.get_logger().info(f"no subscriber matched within {self.cfg.wait_subscribers_s} s; playing anyway")
+                return True
+            if self._stop.wait(min(0.02, left)):
+                return False
+        return True
+
+    def _wait_for_acks(self) -> None:
+        """Wait (deadline ack_timeout_s in all) until every reliable writer's messages are acknowledged."""
+        deadline = time.monotonic() + self.cfg.ack_timeout_s
+        for topic, pub in self._all_publishers().items():
+            left = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                self.get_logger().warning(f"{topic}: messages not acknowledged within {self.cfg.ack_timeout_s} s")
+
     def _play(self) -> None:
         skip = ("/clock",) if self.cfg.publish_clock else ()
-        if self._stop.wait(self.cfg.wait_subscribers_s):
+        if not self._wait_for_subscribers():
             return
         t0 = time.monotonic()
         last_clock = -1
@@ -100,6 +144,8 @@ class SessionPlayer(Node):
                 print(f"error: playback of {self.cfg.bag}: {exc}", file=sys.stderr, flush=True)
         finally:
             if not self._stop.is_set():
+                if rclpy.ok():
+                    self._wait_for_acks()
                 self.get_logger().info(f"played {self.published} messages from {self.cfg.bag}")
                 rclpy.try_shutdown()
 
