@@ -7,6 +7,7 @@ orthosis_sim:
     physics_rate_hz: 1000.0        # fixed physics step; integer multiple of sample_rate_hz
     torque_bandwidth_hz: 20.0      # Bowden-cable torque loop (the paper closes it at 400 Hz)
     torque_damping_ratio: 0.7
+    torque_limit_nm: 10.0          # the motor saturates here; ./run_session.sh refuses a tau_max_nm above it
     torque_noise_nm: 0.02          # load cells
     angle_noise_deg: 0.02
     encoder_counts_per_rev: 8000   # 2000-line quadrature encoder

@@ -21,8 +21,9 @@ Example::
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
@@ -34,7 +35,17 @@ __all__ = [
     "ConfigError",
     "param",
     "load_params_file",
+    "did_you_mean",
 ]
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str:
+    """``"did you mean 'x'?"`` for the closest candidate, else the list of what is accepted."""
+    cands = sorted(set(candidates))
+    close = difflib.get_close_matches(name, cands, n=1, cutoff=0.6)
+    if close:
+        return f"did you mean '{close[0]}'?"
+    return "expected one of " + ", ".join(cands)
 
 
 class ConfigError(ValueError):
@@ -172,6 +183,8 @@ class Config:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(values) - names)
         where = f" in {source}" if source else ""
+        if len(unknown) == 1:
+            raise ConfigError(f"unknown parameter '{unknown[0]}'{where}; {did_you_mean(unknown[0], names)}")
         if unknown:
             raise ConfigError(
                 f"unknown parameter(s) {', '.join(repr(u) for u in unknown)}{where}; "

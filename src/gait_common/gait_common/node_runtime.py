@@ -13,6 +13,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 import rclpy
@@ -22,6 +23,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from .config import Config, ConfigError
+from .params import ParamsFile, did_you_mean, read_params_file
 from .realtime import RT_PRIORITY_ENV, apply_rt_priority
 
 C = TypeVar("C", bound=Config)
@@ -130,6 +132,45 @@ def wants_help(argv: list[str]) -> bool:
     return any(a in ("-h", "--help") for a in own)
 
 
+def ros_arguments(argv: list[str]) -> tuple[list[str], list[str]]:
+    """The ``--params-file`` files and the ``-p``/``--param`` names of the ROS arguments in ``argv``."""
+    files: list[str] = []
+    names: list[str] = []
+    in_ros = False
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--ros-args":
+            in_ros = True
+        elif a == "--":
+            in_ros = False
+        elif in_ros and a == "--params-file" and i + 1 < len(argv):
+            files.append(argv[i + 1])
+            i += 1
+        elif in_ros and a in ("-p", "--param") and i + 1 < len(argv):
+            names.append(argv[i + 1].split(":=", 1)[0])
+            i += 1
+        i += 1
+    return files, names
+
+
+def check_declared(node: Node, files: list[ParamsFile], cli_names: list[str]) -> None:
+    """Refuse a key of the node's own sections (or a ``-p`` name) that it did not declare.
+
+    rcl ignores such a key: a misspelt ``tau_maxx_nm`` would leave the default running. Keys of
+    ``/**`` are shared by several nodes and may be someone else's (the preflight checks them).
+    """
+    name = node.get_name()
+    declared = [p.name for p in node._parameters.values()]  # noqa: SLF001 (rclpy has no public list)
+    for pf in files:
+        for key in pf.own(name):
+            if not node.has_parameter(key):
+                raise ConfigError(f"{pf.path} ({name}): unknown parameter '{key}'; {did_you_mean(key, declared)}")
+    for key in cli_names:
+        if not node.has_parameter(key):
+            raise ConfigError(f"-p {key}: unknown parameter of node '{name}'; {did_you_mean(key, declared)}")
+
+
 def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executor: str = "single", usage: str = "",
              drain_s: float = 0.0) -> int:
     """Initialise rclpy, build the node, spin until Ctrl-C/SIGTERM; exit 2 on a bad parameter.
@@ -143,27 +184,36 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
     recorder stopped right after the rest of the graph keeps the messages still queued for it.
     """
     argv = list(args if args is not None else sys.argv)
+    prog = Path(argv[0]).name if argv else "node"
     if usage and wants_help(argv):
         print(usage)
         return 0
+    file_paths, cli_names = ros_arguments(argv)
     try:
         apply_rt_priority()
+        files = [read_params_file(f) for f in file_paths]  # before rcl reads them (and tracebacks)
     except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr, flush=True)
+        print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
         return 2
     stop = threading.Event()
-    if drain_s > 0.0:
-        from rclpy.signals import SignalHandlerOptions
+    try:
+        if drain_s > 0.0:
+            from rclpy.signals import SignalHandlerOptions
 
-        rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda *_: stop.set())
-    else:
-        rclpy.init(args=args if args is not None else sys.argv)
+            rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, lambda *_: stop.set())
+        else:
+            rclpy.init(args=args if args is not None else sys.argv)
+    except Exception as exc:  # rcl refused an argument: one line, not its traceback
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"{prog}: error: ROS arguments: {first}; expected valid --ros-args", file=sys.stderr, flush=True)
+        return 2
     node = None
     code = 0
     try:
         node = factory()
+        check_declared(node, files, cli_names)
         if executor == "events":
             from rclpy.experimental import EventsExecutor
 
@@ -180,7 +230,7 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
             ex.add_node(node)
             ex.spin()
     except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr, flush=True)
+        print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

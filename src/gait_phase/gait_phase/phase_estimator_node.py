@@ -26,12 +26,15 @@ from std_msgs.msg import Header
 
 from gait_common.messages import EVENT_QOS, SAMPLE_QOS, joints_msg
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.params import NodeParams
 from gait_common.topic_layouts import PHASE_TOPIC, encode_phase
 
 from .config import PhaseEstimatorConfig
 from .estimator import PhaseEstimator, stamp_to_seconds
 
 NODE_NAME = PhaseEstimatorConfig.node_name
+#: what the node declares (checked by ./run_session.sh before any node starts)
+PARAMETERS = NodeParams(NODE_NAME, ((PhaseEstimatorConfig, ""),))
 ANKLE = "ankle"
 FAULT_PUBLISH_MIN_INTERVAL_S = 0.1  # on-fault diagnostics at most 10 Hz (wall clock), the timer does the rest
 RATE_MISMATCH_TOLERANCE = 0.1  # the oscillators integrate with 1/sample_rate_hz: warn if the stamps disagree

@@ -122,6 +122,7 @@ class BatchSimulation:
         tau = np.broadcast_to(np.asarray(torque_command_nm, dtype=float), (self.n,))
         if not np.all(np.isfinite(tau)):
             raise ValueError(f"step: torque commands must be finite, got {tau[~np.isfinite(tau)][:3]}")
+        tau = np.clip(tau, -self.cfg.torque_limit_nm, self.cfg.torque_limit_nm)  # as Simulation.step: saturation
         self.sample()
         r = self._rows[self._ar, self._entry]
         z = self._z

@@ -28,6 +28,10 @@ class SimConfig(Config):
         20.0, lo=0.0, hi=200.0, lo_open=True, doc="closed-loop bandwidth of the orthosis torque loop", unit="Hz"
     )
     torque_damping_ratio: float = param(0.7, lo=0.0, hi=2.0, lo_open=True, doc="damping ratio of the torque loop")
+    torque_limit_nm: float = param(
+        10.0, lo=0.0, hi=50.0, lo_open=True, doc="the orthosis motor's limit: a command beyond it saturates there",
+        unit="N·m",
+    )
     torque_noise_nm: float = param(0.02, lo=0.0, hi=1.0, doc="load-cell torque noise (s.d.)", unit="N·m")
     angle_noise_deg: float = param(
         0.02, lo=0.0, hi=1.0, doc="angle noise before encoder quantisation (s.d.)", unit="deg"

@@ -35,12 +35,16 @@ from std_msgs.msg import Float64MultiArray, Header, String
 from gait_common.lockstep import PROGRESS_TOPIC
 from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_state, joint_values, stamp_ns
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.params import NodeParams
 from gait_common.plan import Plan
 from gait_common.topic_layouts import TARGET_TOPIC, MultiArray, decode_target
 
 from .config import SimNodeConfig
 from .simulation import Simulation
 from .stepper import PlanEnd, SimStepper, StepperConfig, TimedSample
+
+#: what the node declares (checked by ./run_session.sh before any node starts)
+PARAMETERS = NodeParams("orthosis_sim", ((SimNodeConfig, ""),))
 
 USAGE = """usage: orthosis_sim_node [--ros-args --params-file config/orthosis_sim.yaml -p name:=value ...]
 

@@ -190,6 +190,8 @@ class Simulation:
         tau = float(torque_command_nm)
         if not math.isfinite(tau):
             raise ValueError(f"step: torque command {torque_command_nm!r} is not finite")
+        lim = self.cfg.torque_limit_nm
+        tau = lim if tau > lim else -lim if tau < -lim else tau  # the motor saturates (τ_max is checked against it)
         if self._current is None:
             self._current = self._measure()
         st = self._stride

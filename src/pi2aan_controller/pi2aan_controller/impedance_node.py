@@ -28,11 +28,15 @@ from std_srvs.srv import SetBool
 
 from gait_common.messages import SAMPLE_QOS, joint_state
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.params import NodeParams
 from gait_common.topic_layouts import LANDSCAPE_TOPIC, POLICY_TOPIC, MultiArray, decode_landscape, decode_policy
 
 from .config import ImpedanceConfig, PolicyWaitConfig
 from .impedance_loop import ImpedanceLoop
 from .node_inputs import JoinedSampleInputs, named
+
+#: what the node declares (checked by ./run_session.sh before any node starts)
+PARAMETERS = NodeParams("impedance_controller", ((ImpedanceConfig, ""), (PolicyWaitConfig, "")))
 
 USAGE = """usage: impedance_controller [--ros-args --params-file config/pi2aan.yaml -p wait_for_policy:=true ...]
 

@@ -24,6 +24,7 @@ from std_srvs.srv import Trigger
 from gait_common.config import Config, param
 from gait_common.messages import LATCHED_QOS, SAMPLE_QOS, multiarray_msg
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.params import NodeParams
 from gait_common.topic_layouts import LANDSCAPE_TOPIC, POLICY_TOPIC, encode_landscape, encode_policy
 
 from .config import PI2AANConfig
@@ -42,6 +43,10 @@ class LearnerNodeConfig(Config):
     state_file: str = param(
         "", doc="save the learner state here after each stride and resume from it at start ('' = off)"
     )
+
+
+#: what the node declares (checked by ./run_session.sh before any node starts)
+PARAMETERS = NodeParams("pi2aan_learner", ((PI2AANConfig, ""), (LearnerNodeConfig, "")))
 
 
 class LearnerNode(JoinedSampleInputs, Node):

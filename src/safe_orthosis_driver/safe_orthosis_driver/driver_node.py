@@ -21,9 +21,13 @@ from std_srvs.srv import SetBool, Trigger
 from gait_common.config import ConfigError
 from gait_common.messages import EVENT_QOS, SAMPLE_QOS, joint_values, stamp_s
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.params import NodeParams
 
 from .config import DriverConfig
 from .driver_core import DriverCore
+
+#: what the node declares (checked by ./run_session.sh before any node starts)
+PARAMETERS = NodeParams("orthosis_driver", ((DriverConfig, ""),))
 
 #: GIL hand-over interval of the driver process (Python's default is 5 ms)
 GIL_SWITCH_INTERVAL_S = 0.0005

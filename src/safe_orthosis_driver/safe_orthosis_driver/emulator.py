@@ -23,7 +23,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
-from typing import Any
+from typing import Any, ClassVar
 
 from gait_common.config import ConfigError
 
@@ -57,20 +57,37 @@ class Faults:
     angle_offset_deg: float = 0.0  #: added to the reported angle (out-of-range tests)
     fault_flags: int = 0  #: FaultFlag bits reported
 
-    def update(self, values: dict[str, Any]) -> None:
-        names = {f.name: f.type for f in fields(self)}
+    #: allowed values of the numeric faults (a datagram is untrusted: 70000 does not fit the frame's uint16)
+    LIMITS: ClassVar[dict[str, tuple[float, float]]] = {
+        "loss": (0.0, 1.0), "duplicate": (0.0, 1.0), "reorder": (0.0, 1.0), "corrupt": (0.0, 1.0),
+        "delay_s": (0.0, 1.0), "flood": (0, 100), "angle_offset_deg": (-360.0, 360.0), "fault_flags": (0, 0xFFFF),
+    }
+
+    def update(self, values: Any) -> None:
+        """Apply a control request's ``set``; all or nothing, ValueError naming the first bad entry."""
+        if not isinstance(values, dict):
+            raise ValueError(f"'set' = {values!r}: expected an object of fault names to values")
+        names = {f.name for f in fields(self)}
+        new: dict[str, Any] = {}
         for k, v in values.items():
             if k not in names:
-                raise ValueError(f"unknown fault '{k}': expected one of {', '.join(names)}")
+                raise ValueError(f"unknown fault '{k}': expected one of {', '.join(sorted(names))}")
             current = getattr(self, k)
+            lo, hi = self.LIMITS.get(k, (None, None))
             if isinstance(current, bool):
-                v = bool(v)
+                if not isinstance(v, bool):
+                    raise ValueError(f"fault '{k}' = {v!r}: expected true or false")
             elif isinstance(current, int):
-                v = int(v)
+                if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                    raise ValueError(f"fault '{k}' = {v!r}: expected an integer in [{lo}, {hi}]")
             else:
+                if isinstance(v, bool) or not isinstance(v, (int, float)):
+                    raise ValueError(f"fault '{k}' = {v!r}: expected a finite number in [{lo}, {hi}]")
                 v = float(v)
-                if not math.isfinite(v):
-                    raise ValueError(f"fault '{k}' = {v}: expected a finite number")
+                if not math.isfinite(v) or not lo <= v <= hi:
+                    raise ValueError(f"fault '{k}' = {v}: expected a finite number in [{lo}, {hi}]")
+            new[k] = v
+        for k, v in new.items():
             setattr(self, k, v)
 
 
@@ -82,6 +99,7 @@ class EmulatorStats:
     commands_applied: int = 0
     commands_malformed: int = 0
     foreign_datagrams: int = 0
+    control_rejected: int = 0  #: control datagrams refused (not JSON, not an object, bad fault values)
     max_abs_command_nm: float = 0.0  #: largest |torque| in any command frame received from the host
     max_abs_applied_nm: float = 0.0
     last_mode: str = "STOPPED"
@@ -208,24 +226,32 @@ class BoardEmulator:
             except (BlockingIOError, InterruptedError):
                 return
             reply: dict[str, Any]
+            # Any datagram is untrusted: a bad one is refused in the reply and counted, never raised.
             try:
                 req = json.loads(data.decode())
                 if not isinstance(req, dict):
-                    raise ValueError("expected a JSON object")
+                    raise ValueError(f"expected a JSON object such as {{\"set\": {{\"loss\": 0.1}}}}, "
+                                     f"not {type(req).__name__}")
+                unknown = sorted(set(req) - {"set", "restart"})
+                if unknown:
+                    raise ValueError(f"unknown request key(s) {unknown}: expected 'set' and/or 'restart'")
+                if "restart" in req and not isinstance(req["restart"], bool):
+                    raise ValueError(f"'restart' = {req['restart']!r}: expected true or false")
                 with self._lock:
                     if "set" in req:
                         self.faults.update(req["set"])
                 if req.get("restart"):
                     self.restart()
                 reply = {"ok": True}
-            except (ValueError, TypeError, UnicodeDecodeError) as exc:
-                reply = {"ok": False, "error": str(exc)}
+            except (ValueError, TypeError, UnicodeDecodeError, RecursionError) as exc:
+                self.stats.control_rejected += 1
+                reply = {"ok": False, "error": str(exc)[:500]}
             reply["stats"] = asdict(self.stats)
             reply["faults"] = asdict(self.faults)
             reply["plant"] = self.plant_name
             try:
                 self.ctrl.sendto(json.dumps(reply).encode(), addr)
-            except OSError:
+            except (OSError, ValueError):
                 pass
 
     # ---- output --------------------------------------------------------------------

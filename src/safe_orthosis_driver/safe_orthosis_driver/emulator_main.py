@@ -16,9 +16,13 @@ from typing import Any
 import yaml
 
 from gait_common.config import ConfigError, load_params_file
+from gait_common.params import NodeParams, read_params_file
 from gait_common.realtime import apply_rt_priority
 
 from .config import EmulatorConfig
+
+#: what the emulator reads (checked by ./run_session.sh before any process starts)
+PARAMETERS = NodeParams("board_emulator", ((EmulatorConfig, ""),), file_keys=("sim_params_file",))
 
 USAGE = """usage: board_emulator [--params-file FILE] [--<parameter> VALUE ...] \
 [--ros-args --params-file FILE -p name:=value ...]
@@ -119,22 +123,25 @@ def main(argv: list[str] | None = None) -> int:
     if "-h" in argv or "--help" in argv:
         print(_usage())
         return 0
+    follower = None
     try:
         apply_rt_priority()  # run_session.sh --rt-priority: the board stand-in is on the control path
         cfg = parse_args(argv)
+        if cfg.sim_params_file and cfg.plant != "standin":
+            read_params_file(cfg.sim_params_file)  # before any thread starts: a bad file is one line, exit 2
         from .emulator import BoardEmulator
 
-        follower = None
         if cfg.follow_plan:
             from .emulator_plan import PlanFollower
 
             follower = PlanFollower(["board_emulator"])  # its own options are not ROS arguments
         emu = BoardEmulator(cfg, walking_at=follower.walking_at if follower else None)
-    except ConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr, flush=True)
-        return 2
-    except RuntimeError as exc:
-        print(f"error: {exc}", file=sys.stderr, flush=True)
+    except (ConfigError, RuntimeError) as exc:
+        # The plan follower's rclpy thread must end before the interpreter does (else
+        # "terminate called without an active exception" and SIGABRT).
+        if follower is not None:
+            follower.close()
+        print(f"board_emulator: error: {exc}", file=sys.stderr, flush=True)
         return 2
 
     def _stop(*_: Any) -> None:

@@ -27,11 +27,15 @@ from rosgraph_msgs.msg import Clock
 
 from gait_common.config import ConfigError
 from gait_common.node_runtime import declare_config, run_node
+from gait_common.params import NodeParams
 
 from .layout import BagError
 from .player import PlayerConfig, schedule
 from .reader import open_bag
 from .recorder_node import _msg_class
+
+#: what the node declares
+PARAMETERS = NodeParams("session_player", ((PlayerConfig, ""),))
 
 USAGE = """usage: session_player [--help] --ros-args -p bag:=BAG [-p rate:=10.0] [-p publish_clock:=true]
 

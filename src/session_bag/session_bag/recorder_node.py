@@ -24,10 +24,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from gait_common.config import ConfigError
 from gait_common.lockstep import ProgressReporter
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.params import NodeParams
 
 from .layout import BagError, latched_qos, volatile_qos
 from .recorder import RecorderConfig, TopicSpec, bag_path, topic_specs
 from .writer import BagWriter
+
+#: what the node declares (checked by ./run_session.sh before any node starts)
+PARAMETERS = NodeParams("session_recorder", ((RecorderConfig, ""),), extra={"topics": [""]})
 
 USAGE = """usage: session_recorder [--help] [--ros-args --params-file config/session.yaml -p name:=value ...]
 

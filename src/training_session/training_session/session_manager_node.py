@@ -24,10 +24,16 @@ from std_msgs.msg import Float64MultiArray, Header, String
 from gait_common.lockstep import PROGRESS_TOPIC, FollowerGate
 from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_values, multiarray_msg, stamp_ns, stamp_s
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.params import NodeParams
 from gait_common.topic_layouts import TARGET_TOPIC, encode_target
 
 from .protocol import PROFILES, ProfileConfig, SessionConfig
 from .timeline import SessionTimeline
+
+#: what the node declares (checked by ./run_session.sh before any node starts)
+PARAMETERS = NodeParams(
+    "session_manager", ((SessionConfig, ""), *((ProfileConfig, f"{name}.") for name in PROFILES))
+)
 
 USAGE = """usage: session_manager [--ros-args --params-file config/session.yaml -p profile:=short ...]
 
