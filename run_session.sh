@@ -13,15 +13,19 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 profile=short seed=1 plant=sim mode=lockstep out="" cfg="$root/config" rt=0
 usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
+# need OPTION "${2-}" EXPECTED: an option's value, else one line and exit 2 (not "$2: unbound variable")
+need() { if [ -z "$2" ] || [[ "$2" == --* ]]; then echo "run_session: $1: missing value; expected $3" >&2; exit 2; fi; }
+out_given=0
 while [ $# -gt 0 ]; do
     case "$1" in
-        --profile) profile="$2"; shift 2 ;;
-        --seed) seed="$2"; shift 2 ;;
-        --plant) plant="$2"; shift 2 ;;
-        --mode) mode="$2"; shift 2 ;;
-        --rt-priority) rt="$2"; shift 2 ;;
-        --out) out="$2"; shift 2 ;;
-        --config) cfg="$(cd "$2" && pwd)" || { echo "run_session: --config: no folder '$2'" >&2; exit 2; }; shift 2 ;;
+        --profile) need "$1" "${2-}" "short or paper"; profile="$2"; shift 2 ;;
+        --seed) need "$1" "${2-}" "an integer in 0..2147483647"; seed="$2"; shift 2 ;;
+        --plant) need "$1" "${2-}" "sim or driver"; plant="$2"; shift 2 ;;
+        --mode) need "$1" "${2-}" "lockstep or realtime"; mode="$2"; shift 2 ;;
+        --rt-priority) need "$1" "${2-}" "0 (off) or a SCHED_FIFO priority 1..98"; rt="$2"; shift 2 ;;
+        --out) need "$1" "${2-}" "the bag directory of a new session"; out="$2"; out_given=1; shift 2 ;;
+        --config) need "$1" "${2-}" "a folder of parameter files"
+            cfg="$(cd "$2" 2>/dev/null && pwd)" || { echo "run_session: --config: no folder '$2'" >&2; exit 2; }; shift 2 ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_session: unknown option '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -31,7 +35,10 @@ case "$plant" in sim|driver) ;; *) echo "run_session: --plant must be sim or dri
 case "$mode" in lockstep|realtime) ;; *) echo "run_session: --mode must be lockstep or realtime, not '$mode'" >&2; exit 2 ;; esac
 { [[ "$rt" =~ ^[0-9]{1,3}$ ]] && [ $((10#$rt)) -le 98 ]; } || { echo "run_session: --rt-priority must be 0 (off) or a SCHED_FIFO priority 1..98, not '$rt'" >&2; exit 2; }
 rt=$((10#$rt))  # "007" -> 7, as the nodes read it
-[[ "$seed" =~ ^[0-9]+$ ]] || { echo "run_session: --seed must be a non-negative integer, not '$seed'" >&2; exit 2; }
+# The simulator's seed is a 31-bit integer (orthosis_sim.config); a bigger one must not become 0.
+{ [[ "$seed" =~ ^[0-9]+$ ]] && [ ${#seed} -le 10 ] && [ $((10#$seed)) -le 2147483647 ]; } || {
+    echo "run_session: --seed must be a non-negative integer up to 2147483647, not '$seed'" >&2; exit 2; }
+seed=$((10#$seed))  # "007" -> 7: the bag's name and the nodes agree
 if [ "$plant" = driver ] && [ "$mode" = lockstep ]; then
     # A board (or its emulator) runs on the wall clock: there is no lock-step with hardware.
     echo "run_session: --plant driver runs in real time; using --mode realtime"
@@ -47,10 +54,23 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 100 + $$ % 100 ))}"  # keep a session
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export HOME="${HOME:-$root}"
 name="session-$(date +%Y%m%d-%H%M%S)-$profile-seed$seed"
-out="${out:-$root/bags/$name}"
+taken() { [ -e "$1" ] || [ -e "$1.logs" ] || [ -e "$1.results" ]; }
+if [ $out_given = 1 ]; then
+    out="${out%/}"
+    for p in "$out" "$out.logs" "$out.results"; do
+        if [ -e "$p" ]; then
+            echo "run_session: --out $out: $p exists (an earlier session); expected a new name, nothing of an earlier session is overwritten" >&2
+            exit 2
+        fi
+    done
+else
+    out="$root/bags/$name"
+    n=2; while taken "$out"; do out="$root/bags/$name-$n"; n=$((n + 1)); done  # two sessions in one second
+fi
 mkdir -p "$(dirname "$out")"
+out="$(cd "$(dirname "$out")" && pwd)/$(basename "$out")"
 logs="$out.logs"
-mkdir -p "$logs"
+mkdir "$logs"
 export ROS_LOG_DIR="$logs/ros"
 use_sim_time=false; [ "$mode" = lockstep ] && use_sim_time=true
 lockstep=false; [ "$mode" = lockstep ] && lockstep=true
@@ -82,6 +102,30 @@ board_emulator:
   ros__parameters: {seed: $seed, follow_plan: true}
 YAML
 
+# Preflight: every parameter file of every node (and the overlay) read and checked before any
+# process starts (gait_common.params): missing, malformed, wrong shape, unknown or misspelt keys,
+# values out of range, and the controller's tau_max against the plant's torque limit.
+check=() others=()
+for n in orthosis_sim orthosis_driver board_emulator; do others+=(--other-node "$n"); done
+preflight() { check+=(--node "$1" "$2" "$3,$overlay"); }
+if [ "$plant" = sim ]; then
+    preflight orthosis_sim orthosis_sim.sim_node "$cfg/orthosis_sim.yaml"
+else
+    preflight board_emulator safe_orthosis_driver.emulator_main "$cfg/driver.yaml"
+    preflight orthosis_driver safe_orthosis_driver.driver_node "$cfg/driver.yaml"
+fi
+preflight phase_estimator gait_phase.phase_estimator_node "$cfg/gait_phase.yaml"
+preflight impedance_controller pi2aan_controller.impedance_node "$cfg/pi2aan.yaml"
+preflight pi2aan_learner pi2aan_controller.learner_node "$cfg/pi2aan.yaml"
+preflight session_recorder session_bag.recorder_node "$cfg/session.yaml"
+preflight session_manager training_session.session_manager_node "$cfg/session.yaml"
+if ! "$venv_bin/python" -m gait_common.params --prog run_session "${check[@]}" "${others[@]}" \
+        --at-most impedance_controller.tau_max_nm orthosis_sim.torque_limit_nm \
+        --at-most impedance_controller.tau_max_nm orthosis_driver.torque_limit_nm; then
+    rm -rf "$logs"  # made above, for this session only: nothing was started
+    exit 2
+fi
+
 pids=() names=()
 missing=()
 have_exe() { [ -x "$venv_bin/$2" ] || { command -v ros2 >/dev/null 2>&1 && ros2 pkg executables "$1" 2>/dev/null | grep -qw "$2"; }; }
@@ -103,16 +147,26 @@ start_node() {
 }
 # Stop in data-flow order: the plant first (no new samples), then the controllers, the recorder
 # last so that it has written everything the others published.
+# The session manager goes before the recorder: stopped early, it marks the session partial on
+# /session/state, and the recorder must still be there to keep that in the bag.
 stop_all() {
-    local i
-    for i in "${!pids[@]}"; do
-        kill -INT "${pids[$i]}" 2>/dev/null || true
-        for _ in $(seq 100); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done  # the recorder drains its queue first
+    local i pass
+    for pass in others recorder; do
+        for i in "${!pids[@]}"; do
+            if [ "${names[$i]}" = session_recorder ]; then [ $pass = recorder ] || continue; else [ $pass = others ] || continue; fi
+            kill -INT "${pids[$i]}" 2>/dev/null || true
+            for _ in $(seq 100); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done  # the recorder drains its queue first
+        done
     done
     for i in "${!pids[@]}"; do kill -KILL "${pids[$i]}" 2>/dev/null || true; done
 }
 trap 'stop_all' EXIT
-trap 'echo "run_session: interrupted, stopping every node" >&2; exit 130' INT TERM
+interrupted() {
+    echo "run_session: interrupted ($1), stopping every node; the session is partial (bag: $out)" >&2
+    exit "$2"
+}
+trap 'interrupted SIGINT 130' INT
+trap 'interrupted SIGTERM 143' TERM
 
 if [ "$plant" = sim ]; then
     start_node orthosis_sim orthosis_sim_node "$cfg/orthosis_sim.yaml" rt
@@ -155,12 +209,22 @@ while :; do
 done
 stop_all
 trap - EXIT
-[ $status -eq 0 ] || exit $status
 
+# A session that did not run its whole protocol is partial: still analysed (the analysis names the
+# missing bouts and exits 1), and the script exits 1 (docs/reliability.md).
 if have_exe session_analysis pi2aan-analyze; then
-    pi2aan-analyze "$out" --out "$out.results"
+    if [ $status -ne 0 ] && [ ! -d "$out" ]; then
+        echo "run_session: partial session: no bag was written ($out)" >&2
+        exit $status
+    fi
+    set +e; pi2aan-analyze "$out" --out "$out.results"; arc=$?; set -e
     echo "run_session: bag: $out"
-    echo "run_session: results: $out.results (report.md, summary.json, figures)"
+    [ $arc -le 1 ] && echo "run_session: results: $out.results (report.md, summary.json, figures)"
+    if [ $status -ne 0 ] || [ $arc -ne 0 ]; then
+        echo "run_session: partial session: the bag does not hold the whole protocol (see above); exit 1" >&2
+        exit 1
+    fi
 else
     echo "run_session: bag: $out; no analysis (pi2aan-analyze is not installed)"
+    exit $status
 fi

@@ -46,6 +46,8 @@ class SyntheticSession:
     g_peak: tuple[float, ...] = (0.30, 0.24, 0.18, 0.12)  # max g of the stiffest landscape of each T
     long_stride_every: int = 17  # every n-th stride of a bout lasts 2.5 × stride_s (dropped by the analysis)
     extra_streams: int = 0  # additional 400 Hz streams (gain, torque...) to make a realistic bag size
+    stop_s: float = math.inf  # a partial session: nothing recorded from this session time on
+    stopped_state: str = ""  # written on /session/state at stop_s (the session manager's mark)
 
     def c(self, label: str) -> float:
         return dict(self.error_deg).get(label, 1.0)
@@ -117,6 +119,8 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
         w.write_msg("/session/state", String(data=plan.bouts[0].label), ns(t0))
         dt = 1.0 / cfg.rate_hz
         for b in plan.bouts:
+            if b.start >= cfg.stop_s:
+                break
             if b.label != plan.bouts[0].label:
                 w.write_msg("/session/state", String(data=b.label), ns(b.start))
             if not b.walking:
@@ -131,10 +135,10 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
             g_best: list[float] | None = None
             hs = b.start
             i_stride = 0
-            while hs < b.end - 1e-9:
+            while hs < min(b.end, cfg.stop_s) - 1e-9:
                 i_stride += 1
                 d = cfg.stride_s * (2.5 if i_stride % cfg.long_stride_every == 0 else 1.0)
-                end = min(hs + d, b.end)
+                end = min(hs + d, b.end, cfg.stop_s)
                 w.write_msg("/orthosis/heel_strike",
                             Header(stamp=Time(sec=int(ns(hs) // 10**9), nanosec=int(ns(hs) % 10**9)), frame_id=""),
                             ns(hs))
@@ -178,4 +182,6 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
                     expected["on_time_pct"][b.label] = 100.0
                 if g_best is not None:
                     expected["g_max"][b.label] = g_best
+        if cfg.stopped_state:
+            w.write_msg("/session/state", String(data=cfg.stopped_state), ns(cfg.stop_s))
     return expected

@@ -162,3 +162,28 @@ def test_a_session_cut_short_reports_only_the_bouts_it_reaches(synthetic):
     assert list(res.on_time_pct) == ["T-1", "T-2"]
     assert res.on_time_pct["T-2"] == pytest.approx(100.0)  # its first 5 s, all in intervention
     assert res.t_bouts["T-2"][1] == pytest.approx(cut, abs=0.01)
+
+
+def test_a_partial_session_names_its_missing_bouts_and_exits_1(tmp_path):
+    """A session stopped in T-3 (issue 19, row 6): the analysis says which bouts are missing and
+    which was cut short, keeps the manager's mark, and pi2aan-analyze exits 1 (an incomplete result)."""
+    cfg = SyntheticSession(rate_hz=100.0)
+    plan = {b["label"]: b for b in write_session(tmp_path / "whole", cfg)["plan"]["bouts"]}
+    t3 = plan["T-3"]
+    stop = 0.5 * (t3["start"] + t3["end"])
+    mark = f"stopped at t = {stop:.1f} s during T-3 (signal 2): partial session"
+    write_session(tmp_path / "cut", SyntheticSession(rate_hz=100.0, stop_s=stop, stopped_state=mark))
+    res = analyse_session(load_session(tmp_path / "cut"))
+    assert res.missing_bouts == ["T-4", "PT-1", "PT-2", "PT-3"] and res.truncated_bouts == ["T-3"]
+    assert res.stopped == mark and not res.complete
+    assert analyse_session(load_session(tmp_path / "whole")).complete
+    out = tmp_path / "out"
+    proc = subprocess.run([executable("pi2aan-analyze"), str(tmp_path / "cut"), "--out", str(out), "--no-figures"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    line = proc.stderr.strip()
+    assert line.count("\n") == 0 and "partial session" in line and "bouts missing: T-4, PT-1, PT-2, PT-3" in line
+    assert "cut short: T-3" in line
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["complete"] is False and summary["subjects"][0]["missing_bouts"] == ["T-4", "PT-1", "PT-2", "PT-3"]
+    assert "**Partial session**" in (out / "report.md").read_text()

@@ -172,7 +172,7 @@ def check_declared(node: Node, files: list[ParamsFile], cli_names: list[str]) ->
 
 
 def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executor: str = "single", usage: str = "",
-             drain_s: float = 0.0) -> int:
+             drain_s: float = 0.0, on_stop: Callable[[N, int], int] | None = None) -> int:
     """Initialise rclpy, build the node, spin until Ctrl-C/SIGTERM; exit 2 on a bad parameter.
 
     ``executor`` is "single" (SingleThreadedExecutor) or "events" (the
@@ -182,6 +182,10 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
     With ``drain_s`` > 0 (events executor), SIGINT/SIGTERM do not stop at once: the node first
     handles what has already arrived (until nothing has come for 0.25 s, at most ``drain_s``), so a
     recorder stopped right after the rest of the graph keeps the messages still queued for it.
+
+    With ``on_stop``, SIGINT/SIGTERM call ``on_stop(node, signal number)`` while the node can
+    still publish (a session manager marks its session partial), and its result is the exit code;
+    what it published is given 0.5 s to leave.
     """
     argv = list(args if args is not None else sys.argv)
     prog = Path(argv[0]).name if argv else "node"
@@ -196,13 +200,20 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
         print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
         return 2
     stop = threading.Event()
+    stop_signal: list[int] = []
+
+    def _on_signal(signum: int, _frame: Any) -> None:
+        stop_signal.append(signum)
+        stop.set()
+
+    own_signals = drain_s > 0.0 or on_stop is not None
     try:
-        if drain_s > 0.0:
+        if own_signals:
             from rclpy.signals import SignalHandlerOptions
 
             rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
             for sig in (signal.SIGINT, signal.SIGTERM):
-                signal.signal(sig, lambda *_: stop.set())
+                signal.signal(sig, _on_signal)
         else:
             rclpy.init(args=args if args is not None else sys.argv)
     except Exception as exc:  # rcl refused an argument: one line, not its traceback
@@ -228,7 +239,14 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
         else:
             ex = SingleThreadedExecutor()
             ex.add_node(node)
-            ex.spin()
+            if own_signals:
+                while rclpy.ok() and not stop.is_set():
+                    ex.spin_once(timeout_sec=0.2)
+            else:
+                ex.spin()
+        if stop.is_set() and on_stop is not None:
+            code = on_stop(node, stop_signal[0] if stop_signal else signal.SIGINT)
+            _drain(ex, 0.5, quiet_s=0.5)
     except ConfigError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
         code = 2

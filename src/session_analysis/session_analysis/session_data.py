@@ -25,6 +25,7 @@ TOPICS = (
     LANDSCAPE_TOPIC,
     "/pi2aan/epoch_cost",
     "/pi2aan/mode",
+    "/session/state",
 )
 
 
@@ -43,6 +44,7 @@ class SessionData:
     costs: list[tuple[float, float]]  # (time, J in degrees)
     modes: list[tuple[float, str]]
     dropped: dict[str, int] = field(default_factory=dict)  # malformed messages per topic
+    states: list[tuple[float, str]] = field(default_factory=list)  # /session/state (time, text)
 
 
 def _stamp(header: Any) -> float:
@@ -93,6 +95,7 @@ class _Collector:
         self.landscapes: list[tuple[float, np.ndarray, np.ndarray]] = []
         self.costs: list[tuple[float, float]] = []
         self.modes: list[tuple[float, str]] = []
+        self.states: list[tuple[float, str]] = []
         self.dropped: dict[str, int] = {}
         self.layout: tuple[bytes, int] | None = None  # (bytes 12..offset, offset) of the last joint state
         self._stamp = struct.Struct("<iI").unpack_from
@@ -197,6 +200,8 @@ class _Collector:
                     self.costs.append((t_bag, float(msg.data)))
                 else:
                     self.drop(topic)
+            elif topic == "/session/state":
+                self.states.append((t_bag, str(msg.data)))
             elif topic == "/pi2aan/mode":
                 if msg.data in ("intervention", "compliance"):
                     self.modes.append((t_bag, msg.data))
@@ -233,6 +238,7 @@ class _Collector:
             costs=self.costs,
             modes=sorted(self.modes, key=lambda m: m[0]),
             dropped=self.dropped,
+            states=sorted(self.states, key=lambda m: m[0]),
         )
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +43,32 @@ class SessionResult:
     t_bouts: dict[str, tuple[float, float]]
     modes: list[tuple[float, str]]
     dropped: dict[str, int]
+    #: walking bouts of the plan the recording does not reach / ends inside (a partial session)
+    missing_bouts: list[str] = field(default_factory=list)
+    truncated_bouts: list[str] = field(default_factory=list)
+    #: the session manager's last /session/state when it was stopped before the plan's end, else ""
+    stopped: str = ""
+
+    @property
+    def complete(self) -> bool:
+        """The whole protocol is in the bag (docs/reliability.md, "Partial sessions")."""
+        return not (self.missing_bouts or self.truncated_bouts or self.stopped)
+
+    def partial_text(self) -> str:
+        """One line saying what is missing; "" for a complete session."""
+        parts = []
+        if self.missing_bouts:
+            parts.append(f"bouts missing: {', '.join(self.missing_bouts)}")
+        if self.truncated_bouts:
+            parts.append(f"cut short: {', '.join(self.truncated_bouts)}")
+        if self.stopped:
+            parts.append(f"session manager: {self.stopped}")
+        return "; ".join(parts)
+
+
+#: a bout whose last recorded sample is this much before its end was cut short (the last sample of a
+#: whole session is one sample period before the plan's end)
+END_TOLERANCE_S = 0.5
 
 
 def analyse_session(data: SessionData) -> SessionResult:
@@ -81,8 +107,12 @@ def analyse_session(data: SessionData) -> SessionResult:
         ev = [e[2] for e in evaluations if b.start <= e[0] < b.end and e[3] == "intervention"]
         if ev:
             g_mean[b.label] = [float(x) for x in np.mean(ev, axis=0)]
+    walking = [b for b in data.plan.bouts if b.walking]
+    missing = [b.label for b in walking if b.start >= t_last]
+    truncated = [b.label for b in walking if b.start < t_last < b.end - END_TOLERANCE_S]
+    stopped = next((text for _, text in reversed(data.states) if text.startswith("stopped")), "")
     return SessionResult(data.path, data.plan.profile, bouts, evaluations, on_time, g_max, g_mean, t_bouts, data.modes,
-                         data.dropped)
+                         data.dropped, missing, truncated, stopped)
 
 
 # ---- several sessions ---------------------------------------------------------------------

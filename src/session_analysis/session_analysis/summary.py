@@ -93,9 +93,14 @@ def summary_dict(results: Sequence[SessionResult], group: GroupResult) -> dict[s
                     {"t": t, "J_deg": J, "mode": m, "g_centers": [float(x) for x in g]} for t, J, g, m in r.evaluations
                 ],
                 "dropped_messages": r.dropped,
+                "complete": r.complete,
+                "missing_bouts": r.missing_bouts,
+                "truncated_bouts": r.truncated_bouts,
+                "stopped": r.stopped,
             }
             for r in results
         ],
+        "complete": all(r.complete for r in results),
     })
 
 
@@ -146,7 +151,15 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"{len(args.bags)} bag(s) analysed; wrote {Path(args.out) / 'summary.json'}, report.md, "
           f"{', '.join(summary['figures'])}")
-    return 0
+    partial = [s for s in summary["subjects"] if not s["complete"]]
+    for s in partial:
+        what = "; ".join(x for x in (
+            f"bouts missing: {', '.join(s['missing_bouts'])}" if s["missing_bouts"] else "",
+            f"cut short: {', '.join(s['truncated_bouts'])}" if s["truncated_bouts"] else "",
+            f"session manager: {s['stopped']}" if s["stopped"] else "") if x)
+        print(f"pi2aan-analyze: {s['bag']}: partial session ({what}); expected the whole protocol "
+              "(the results cover only what was recorded)", file=sys.stderr)
+    return 1 if partial else 0
 
 
 if __name__ == "__main__":

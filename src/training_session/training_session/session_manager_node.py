@@ -136,8 +136,24 @@ class SessionManagerNode(Node):
         publish_diagnostics(self, self.pub_diag, [diagnostic_status(self, level, self.error or "ok", values)])
 
 
+#: the prefix of the last /session/state of a session stopped before its plan's end (docs/reliability.md)
+STOPPED_STATE = "stopped"
+
+
+def on_stop(node: SessionManagerNode, signum: int) -> int:
+    """SIGINT/SIGTERM: a session stopped before the plan's end is partial: say so on the latched
+    /session/state (the recorder keeps it in the bag, where the analysis reads it) and exit 1."""
+    if node.finished:
+        return 0
+    t = node.now_s()
+    text = f"{STOPPED_STATE} at t = {t:.1f} s during {node.state or 'the start'} (signal {signum}): partial session"
+    node.pub_state.publish(String(data=text))
+    node.get_logger().error(f"{text}; the plan ends at t = {node.plan.end:.1f} s")
+    return 1
+
+
 def main(args: list[str] | None = None) -> int:
-    return run_node(SessionManagerNode, args, executor="single", usage=USAGE)
+    return run_node(SessionManagerNode, args, executor="single", usage=USAGE, on_stop=on_stop)
 
 
 if __name__ == "__main__":
