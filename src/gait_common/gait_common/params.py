@@ -224,6 +224,7 @@ def check_session(nodes: Sequence[tuple[NodeParams, Sequence[str]]],
                 raise ConfigError(f"{path} ({WILDCARD}): unknown parameter '{key}' (no node reading this file "
                                   f"declares it); {did_you_mean(key, accepted)}")
     merged: dict[str, dict[str, Any]] = {}
+    origin: dict[tuple[str, str], str] = {}  # (node, key) → the file that set it
     for schema, paths in nodes:
         values: dict[str, Any] = {}
         names = schema.names()
@@ -235,6 +236,7 @@ def check_session(nodes: Sequence[tuple[NodeParams, Sequence[str]]],
                                       f"{did_you_mean(key, names)}")
             values.update({k: v for k, v in pf.wildcard().items() if k in names})
             values.update(pf.own(schema.node))
+            origin.update({(schema.node, k): path for k in pf.for_node(schema.node) if k in names})
             for key in schema.file_keys:
                 named = pf.for_node(schema.node).get(key)
                 if isinstance(named, str) and named:
@@ -256,8 +258,10 @@ def check_session(nodes: Sequence[tuple[NodeParams, Sequence[str]]],
         a = _value_or_default(nodes, merged, a_node, a_key)
         b = _value_or_default(nodes, merged, b_node, b_key)
         if a > b:
-            raise ConfigError(f"{a_node}: {a_key} = {a}: above {b_node}'s {b_key} = {b}; expected "
-                              f"{a_key} <= {b} (the plant cannot apply more)")
+            a_at = origin.get((a_node, a_key), "default")
+            b_at = origin.get((b_node, b_key), "default")
+            raise ConfigError(f"{a_at} ({a_node}): {a_key} = {a} is above {b_node}'s {b_key} = {b} ({b_at}); "
+                              f"expected {a_key} <= {b} (the plant cannot apply more)")
     return merged
 
 
