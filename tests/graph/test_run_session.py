@@ -47,7 +47,11 @@ def test_bad_parameter_stops_the_session_naming_node_and_parameter(tmp_path):
     out = tmp_path / "bag"
     r = run("--config", str(cfg), "--out", str(out))
     text = r.stdout + r.stderr
-    assert r.returncode == 1, text
-    assert "node 'impedance_controller' exited with status 2" in text
-    assert "tau_max_nm" in text and "(0.0, 50.0]" in text
+    # refused by the preflight, before any node starts (issue 19): one line naming file, node and key
+    assert r.returncode == 2, text
+    assert "started" not in r.stdout, text
+    line = r.stderr.strip()
+    assert line.count("\n") == 0 and line.startswith(f"run_session: {cfg / 'pi2aan.yaml'} (impedance_controller)")
+    assert "tau_max_nm" in line and "(0.0, 50.0]" in line
+    assert not out.exists() and not Path(f"{out}.logs").exists()
     assert leftovers(str(tmp_path)) == [], "processes left behind"

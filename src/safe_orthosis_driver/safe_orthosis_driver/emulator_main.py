@@ -97,6 +97,7 @@ def parse_args(argv: list[str]) -> EmulatorConfig:
     # the files given must have it, so a misspelt section is not silently ignored.
     missing: list[str] = []
     for f in files:
+        read_params_file(f)  # missing, malformed, wrong shape: one line naming the file
         try:
             section = load_params_file(f, EmulatorConfig.node_name)
             sim = section.get("sim_params_file")
@@ -128,7 +129,10 @@ def main(argv: list[str] | None = None) -> int:
         apply_rt_priority()  # run_session.sh --rt-priority: the board stand-in is on the control path
         cfg = parse_args(argv)
         if cfg.sim_params_file and cfg.plant != "standin":
-            read_params_file(cfg.sim_params_file)  # before any thread starts: a bad file is one line, exit 2
+            try:  # before any thread starts: a bad file is one line, exit 2
+                read_params_file(cfg.sim_params_file)
+            except ConfigError as exc:
+                raise ConfigError(f"parameter 'sim_params_file': {exc}") from None
         from .emulator import BoardEmulator
 
         if cfg.follow_plan:
