@@ -102,6 +102,7 @@ class EmulatorStats:
     control_rejected: int = 0  #: control datagrams refused (not JSON, not an object, bad fault values)
     max_abs_command_nm: float = 0.0  #: largest |torque| in any command frame received from the host
     max_abs_applied_nm: float = 0.0
+    last_applied_nm: float = 0.0  #: the torque of the latest sample (0 when transparent or stopped)
     last_mode: str = "STOPPED"
     restarts: int = 0
     boot_id: int = 0
@@ -309,6 +310,7 @@ class BoardEmulator:
                     self.plant.set_walking(self.walking)
             self.stats.walking = self.walking
             self.stats.max_abs_applied_nm = max(self.stats.max_abs_applied_nm, abs(tau))
+            self.stats.last_applied_nm = float(tau)
             self.stats.last_mode = mode.name
             self._sample = self.plant.step(tau)
             self.stats.samples += 1
