@@ -145,19 +145,26 @@ start_node() {
     pids+=($!) names+=("$exe")
     echo "run_session: started $pkg/$exe (pid $!)"
 }
-# Stop in data-flow order: the plant first (no new samples), then the controllers, the recorder
-# last so that it has written everything the others published.
-# The session manager goes before the recorder: stopped early, it marks the session partial on
-# /session/state, and the recorder must still be there to keep that in the bag.
-stop_all() {
-    local i pass
-    for pass in others recorder; do
-        for i in "${!pids[@]}"; do
-            if [ "${names[$i]}" = session_recorder ]; then [ $pass = recorder ] || continue; else [ $pass = others ] || continue; fi
-            kill -INT "${pids[$i]}" 2>/dev/null || true
-            for _ in $(seq 100); do kill -0 "${pids[$i]}" 2>/dev/null || break; sleep 0.1; done  # the recorder drains its queue first
-        done
+# Stop the plant, the controllers and the session manager at once (each takes ~1 s to end on a
+# loaded machine; stopped early, the manager marks the session partial on /session/state), the
+# recorder last so that it has written everything the others published, that mark included.
+stop_group() {  # stop_group NAME...: SIGINT to those nodes at once, wait up to 10 s for them to end
+    local i n sent=()
+    for i in "${!pids[@]}"; do
+        for n in "$@"; do [ "${names[$i]}" = "$n" ] && { kill -INT "${pids[$i]}" 2>/dev/null || true; sent+=("${pids[$i]}"); }; done
     done
+    for _ in $(seq 200); do
+        local up=0
+        for i in "${sent[@]}"; do kill -0 "$i" 2>/dev/null && up=1; done
+        [ $up = 0 ] && break
+        sleep 0.05
+    done
+}
+stop_all() {
+    local i
+    stop_group orthosis_sim_node board_emulator orthosis_driver phase_estimator impedance_controller pi2aan_learner \
+        session_manager
+    stop_group session_recorder  # it drains its queue first
     for i in "${!pids[@]}"; do kill -KILL "${pids[$i]}" 2>/dev/null || true; done
 }
 trap 'stop_all' EXIT

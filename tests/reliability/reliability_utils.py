@@ -122,7 +122,22 @@ class Session:
 
 
 def last_joint_stamp(bag: Path) -> float:
-    """The last /orthosis/joint_states stamp in a bag [s]."""
-    from session_analysis.session_data import load_session
+    """The last /orthosis/joint_states header stamp in a bag [s] (any bag, with or without a target)."""
+    import struct
 
-    return float(load_session(bag).t[-1])
+    from session_bag.reader import open_bag
+
+    last = float("-inf")
+    with open_bag(bag) as reader:
+        for _, _, _, data in reader.raw(["/orthosis/joint_states"]):
+            sec, nsec = struct.unpack_from("<iI", data, 4)
+            last = max(last, sec + nsec * 1e-9)
+    return last
+
+
+def session_states(bag: Path) -> list[str]:
+    """The /session/state messages of a bag, in order."""
+    from session_bag.reader import open_bag
+
+    with open_bag(bag) as reader:
+        return [str(msg.data) for _, _, msg in reader.messages(["/session/state"])]
