@@ -153,7 +153,9 @@ def test_sigkill_of_each_node_stops_the_graph_and_the_bag_survives(tmp_path, vic
         recovered = " after pi2aan-bag-recover"
     assert (out / "metadata.yaml").exists(), "the bag has no metadata"
     lost = max(0.0, published - last_joint_stamp(out))
-    assert lost < 1.5, lost  # the recorder splits its files every second
+    # Bounded by what the lock-step allows the recorder to lag (orthosis_sim's max_follower_lag_s, 5 s)
+    # plus one split file (1 s): a recorder stopped while behind drains for at most 2 s (docs/reliability.md).
+    assert lost < 6.0, lost
     report(f"SIGKILL {victim}", f"SIGKILL of {victim} during BSLN (./run_session.sh)",
            "the script stops the graph naming the node, exit 1; the bag closes or is recoverable",
            f"noticed {t_noticed - t_kill:.2f} s after the kill; last sample {quiet:.2f} s after that, every "
