@@ -72,6 +72,8 @@ def declare_config(node: Node, cls: type[C], prefix: str = "", **fixed: Any) -> 
         try:
             param = node.declare_parameter(prefix + name, default, _descriptor(prefix + name, meta))
         except Exception as exc:  # type mismatch between the file and the default
+            if not node.context.ok():  # a SIGINT/SIGTERM while the node starts: a stop, not a bad parameter
+                raise ExternalShutdownException() from None
             raise ConfigError(
                 f"parameter '{prefix}{name}' of node '{node.get_name()}': {exc}; "
                 f"expected {meta['type']} {meta['range_text']}"

@@ -127,7 +127,7 @@ class EmulatorConfig(Config):
         doc="orthosis_sim parameter file for the Simulation plant ('' = its defaults; relative to the file that "
             "names it)",
     )
-    seed: int = param(0, lo=0, doc="plant and fault-injection seed")
+    seed: int = param(0, lo=0, hi=2**31 - 1, doc="plant and fault-injection seed (31-bit, as orthosis_sim's)")
     walking: bool = param(True, doc="the simulated person walks from the start (and until a /session/plan arrives)")
     follow_plan: bool = param(
         False, doc="the simulated person walks or stands as /session/plan says, by wall-clock time (needs rclpy)"
