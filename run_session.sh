@@ -227,8 +227,12 @@ if have_exe session_analysis pi2aan-analyze; then
     set +e; pi2aan-analyze "$out" --out "$out.results"; arc=$?; set -e
     echo "run_session: bag: $out"
     [ $arc -le 1 ] && echo "run_session: results: $out.results (report.md, summary.json, figures)"
-    if [ $status -ne 0 ] || [ $arc -ne 0 ]; then
+    if [ $status -ne 0 ] || [ $arc -eq 1 ]; then
         echo "run_session: partial session: the bag does not hold the whole protocol (see above); exit 1" >&2
+        exit 1
+    fi
+    if [ $arc -ne 0 ]; then
+        echo "run_session: $out: the analysis failed (see above); exit 1" >&2
         exit 1
     fi
 else
