@@ -437,3 +437,70 @@ def stopped(procs, proc, exe: str, sig: int, t0: float) -> float:
     expected = 1 if exe == "session_manager" else 0
     assert rc == expected and "Traceback" not in out, (exe, sig, rc, out[-2000:])
     return took
+
+
+def test_topic_fuzz_at_the_running_learner(procs):
+    """40 strides of samples with hostile ones mixed in (NaN/inf angles and phases, backward stamps,
+    wrong names, ±3 rad angles): the learner keeps learning, every policy and landscape it publishes
+    is finite and within g_max, and it stays alive."""
+    import math
+
+    import numpy as np
+
+    sys.path.insert(0, str(HERE.parent / "graph"))
+    from graph_utils import GraphProbe, joint, phase_msg, plan_json
+    from rclpy.duration import Duration
+    from std_msgs.msg import String
+
+    from gait_common.messages import multiarray_msg
+    from gait_common.topic_layouts import MultiArray, decode_landscape, decode_policy, encode_target
+
+    proc = procs.start("pi2aan_learner", "--ros-args", "--params-file", str(CONFIG / "pi2aan.yaml"))
+    probe = GraphProbe("learner_fuzz_probe")
+    try:
+        probe.sub("/pi2aan/stride_policy", "/pi2aan/landscape", "/diagnostics")
+        for t in ("/orthosis/joint_states", "/gait/phase", "/session/plan", "/session/target_trajectory"):
+            probe.wait_matched(t)
+        probe.pub("/session/plan").publish(String(data=plan_json([("T-1", 0.0, 1e6, True)])))
+        probe.pub("/session/target_trajectory").publish(multiarray_msg(encode_target([math.radians(10.0)] * 200)))
+        for topic in ("/session/plan", "/session/target_trajectory"):
+            assert probe.pub(topic).wait_for_all_acked(Duration(seconds=DDS_TIMEOUT)), topic
+        rng = random.Random(19)
+        wild = [float("nan"), float("inf"), -float("inf"), 1e300, 3.0, -3.0]
+        hostile = 0
+        t = 1.0
+        for k in range(40):
+            for i in range(100):
+                t += 0.01
+                phi = 2 * math.pi * i / 100
+                theta = math.radians(10.0 * math.sin(phi)) - math.radians(3.0)
+                if rng.random() < 0.1:  # a hostile sample instead of the true one
+                    hostile += 1
+                    kind = rng.randrange(4)
+                    ts = t - 5.0 if kind == 0 else t
+                    names = ["knee"] if kind == 1 else ["ankle"]
+                    probe.pub("/orthosis/joint_states").publish(joint(ts, names, [rng.choice(wild)], [0.0], [0.0]))
+                    probe.pub("/gait/phase").publish(phase_msg(ts, rng.choice(wild) if kind == 2 else phi, k))
+                    continue
+                probe.pub("/orthosis/joint_states").publish(joint(t, ["ankle"], [theta], [0.0], [0.0]))
+                probe.pub("/gait/phase").publish(phase_msg(t, phi, k))
+            probe.spin(0.0)
+            if k % 10 == 9:  # bounded: let the learner take what was sent (the sample QoS keeps 5000)
+                probe.wait(lambda n=(k + 1) * 100: int(probe.diag_values("pi2aan_learner").get("samples", 0))
+                           >= 0.8 * n, DDS_TIMEOUT, f"the learner to take {(k + 1) * 100} samples")
+        probe.wait(lambda: len(probe.got["/pi2aan/landscape"]) >= 2, DDS_TIMEOUT, "two landscape updates")
+        policies = [decode_policy(MultiArray.of(m))[1] for m in probe.got["/pi2aan/stride_policy"]]
+        lands = [decode_landscape(MultiArray.of(m)) for m in probe.got["/pi2aan/landscape"]]
+        d = probe.diag_values("pi2aan_learner")
+    finally:
+        probe.close()
+    assert proc.poll() is None, procs.output(proc)
+    g_max = 2.0  # config/pi2aan.yaml
+    assert all(np.all(np.isfinite(W)) and np.max(np.abs(W)) <= g_max + 1e-12 for W in policies)
+    assert all(np.all(np.isfinite(w)) and np.all(np.isfinite(g)) and np.max(np.abs(g)) <= g_max + 1e-12
+               for w, g in lands)
+    report("topic fuzz (learner)", f"40 strides at the running pi2aan_learner, {hostile} of the 4000 samples "
+           "hostile (NaN/inf, backward stamps, wrong names, ±3 rad)", "every policy and landscape finite and within "
+           "g_max, the learner learning and alive", f"{len(policies)} policies, {len(lands)} landscape updates, all "
+           f"finite and within g_max = 2.0; {d.get('dropped', '?')} inputs dropped and counted",
+           policies=len(policies), updates=len(lands))
