@@ -191,3 +191,26 @@ def test_every_node_declares_exactly_its_parameters(tmp_path):
 
     assert schema("orthosis_driver").names() == {f for f in DriverConfig.describe()} | {"use_sim_time",
                                                                                         "start_type_description_service"}
+
+
+def test_namespaced_and_wildcard_sections_are_a_nodes_own(tmp_path):
+    """``/ns/name`` and ``/**/name`` are the node's sections as rcl reads them; ``/ns/*`` is shared."""
+    cfg = tmp_path / "config"
+    import shutil
+
+    shutil.copytree(CONFIG, cfg)
+    data = yaml.safe_load((cfg / "pi2aan.yaml").read_text())
+    data["/**/impedance_controller"] = data.pop("impedance_controller")
+    data["/orthosis/*"] = {"ros__parameters": {"deadband_deg": 1.0}}
+    (cfg / "pi2aan.yaml").write_text(yaml.safe_dump(data))
+    merged = check_session(session_nodes(cfg))
+    assert merged["impedance_controller"]["tau_max_nm"] == 5.0
+    data["/ns/impedance_controller"] = {"ros__parameters": {"tau_maxx_nm": 1.0}}
+    (cfg / "pi2aan.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"unknown parameter 'tau_maxx_nm'; did you mean 'tau_max_nm'"):
+        check_session(session_nodes(cfg))
+    data["/ns/impedance_controler"] = data.pop("/ns/impedance_controller")
+    (cfg / "pi2aan.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=r"section '/ns/impedance_controler' is no node of this session; did you "
+                                          r"mean 'impedance_controller'"):
+        check_session(session_nodes(cfg))

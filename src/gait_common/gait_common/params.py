@@ -78,21 +78,45 @@ def _check_value(where: str, name: str, value: Any) -> None:
                               "or a flat list of one of them")
 
 
+def node_of(section: str) -> str:
+    """The node name a section names: its last path component (``/ns/name``, ``/**/name`` → ``name``);
+    "" for a section shared by every node (``/**``, ``/*``, ``/ns/*``)."""
+    last = section.rstrip("/").rsplit("/", 1)[-1]
+    return "" if last in ("*", "**", "") else last
+
+
 @dataclass(frozen=True)
 class ParamsFile:
-    """One parameter file, its shape checked: node name (without a leading slash) → flat parameters."""
+    """One parameter file, its shape checked: section (as written) → flat parameters.
+
+    A section is a node's (``name``, ``/name``, ``/ns/name``, ``/**/name``) or shared (``/**``).
+    Namespaces are not told apart: a node's sections are those ending in its name.
+    """
 
     path: str
     sections: dict[str, dict[str, Any]]
 
     def wildcard(self) -> dict[str, Any]:
-        return self.sections.get(WILDCARD, {})
+        out: dict[str, Any] = {}
+        for section, params in self.sections.items():
+            if not node_of(section):
+                out.update(params)
+        return out
 
     def own(self, node: str) -> dict[str, Any]:
-        return self.sections.get(node.lstrip("/"), {})
+        name = node_of(node)
+        out: dict[str, Any] = {}
+        for section, params in self.sections.items():
+            if node_of(section) == name:
+                out.update(params)
+        return out
+
+    def nodes(self) -> set[str]:
+        """The node names the file has a section for."""
+        return {node_of(s) for s in self.sections} - {""}
 
     def for_node(self, node: str) -> dict[str, Any]:
-        """What the node reads from this file: ``/**`` overridden by its own section."""
+        """What the node reads from this file: the shared sections overridden by its own."""
         return {**self.wildcard(), **self.own(node)}
 
 
@@ -120,7 +144,7 @@ def read_params_file(path: str | Path) -> ParamsFile:
                           "expected a mapping of node names to 'ros__parameters'")
     sections: dict[str, dict[str, Any]] = {}
     for key, section in data.items():
-        node = str(key) if str(key) == WILDCARD else str(key).lstrip("/")
+        node = str(key)
         if not isinstance(section, dict) or set(section) != {"ros__parameters"}:
             got = ", ".join(map(str, section)) if isinstance(section, dict) else type(section).__name__
             raise ConfigError(f"{p}: section '{key}' holds {got or 'nothing'}; expected only 'ros__parameters'")
@@ -215,9 +239,9 @@ def check_session(nodes: Sequence[tuple[NodeParams, Sequence[str]]],
     for path, pf in files.items():
         known = {s.node for s in readers[path]} | set(other_nodes)
         for section in pf.sections:
-            if section != WILDCARD and section not in known:
+            if node_of(section) and node_of(section) not in known:
                 raise ConfigError(f"{path}: section '{section}' is no node of this session; "
-                                  f"{did_you_mean(section, known)}")
+                                  f"{did_you_mean(node_of(section), known)}")
         accepted = set().union(*(s.names() for s in readers[path]))
         for key in pf.wildcard():
             if key not in accepted:
@@ -245,7 +269,7 @@ def check_session(nodes: Sequence[tuple[NodeParams, Sequence[str]]],
                         read_params_file(target)
                     except ConfigError as exc:
                         raise ConfigError(f"{path} ({schema.node}): parameter '{key}': {exc}") from None
-        if not any(schema.node in files[p].sections for p in paths):
+        if not any(schema.node in files[p].nodes() for p in paths):
             raise ConfigError(f"{', '.join(paths)}: no section for node '{schema.node}'; expected "
                               f"'{schema.node}: {{ros__parameters: ...}}'")
         schema.check(values, f"{paths[0]} ({schema.node})")
