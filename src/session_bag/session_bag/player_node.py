@@ -33,6 +33,8 @@ from .player import PlayerConfig, schedule
 from .reader import open_bag
 from .recorder_node import _msg_class
 
+SETTLE_S = 0.3  # matched subscriptions unchanged this long before playback starts
+
 USAGE = """usage: session_player [--help] --ros-args -p bag:=BAG [-p rate:=10.0] [-p publish_clock:=true]
 
 Replays the bag directory BAG into its topics with the original timing divided by 'rate'
@@ -96,17 +98,34 @@ class SessionPlayer(Node):
             matched += have
         return matched > 0
 
+    def _match_counts(self) -> tuple[int, ...]:
+        return tuple(pub.get_subscription_count() for pub in self._all_publishers().values())
+
     def _wait_for_subscribers(self) -> bool:
-        """Wait until subscribers match or the deadline passes; False when asked to stop."""
+        """Wait until subscribers match or the deadline passes; False when asked to stop.
+
+        A participant's readers are discovered one by one, so "every known reader is matched" can
+        hold while some of its readers are still unknown: playback starts once it has held, with
+        the matched counts unchanged, for SETTLE_S."""
         deadline = time.monotonic() + self.cfg.wait_subscribers_s
-        while not self._subscribers_matched():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                self.get_logger().info(f"no subscriber matched within {self.cfg.wait_subscribers_s} s; playing anyway")
+        stable_since, counts = None, None
+        while True:
+            now = time.monotonic()
+            if self._subscribers_matched():
+                current = self._match_counts()
+                if current != counts:
+                    stable_since, counts = now, current
+                elif now - stable_since >= SETTLE_S:
+                    return True
+            else:
+                stable_since, counts = None, None
+            if now >= deadline:
+                if counts is None:
+                    self.get_logger().info(
+                        f"no subscriber matched within {self.cfg.wait_subscribers_s} s; playing anyway")
                 return True
-            if self._stop.wait(min(0.02, left)):
+            if self._stop.wait(0.02):
                 return False
-        return True
 
     def _wait_for_acks(self) -> None:
         """Wait (deadline ack_timeout_s in all) until every reliable writer's messages are acknowledged."""
