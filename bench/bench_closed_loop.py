@@ -83,7 +83,7 @@ def main() -> int:
     for n in a.subjects:
         with tempfile.TemporaryDirectory(prefix="bench-study-") as tmp:
             workers = min(n, os.cpu_count() or 1)
-            st = run_study("pi2aan", n, 1, Path(tmp) / "s", "short", workers, figures=False, progress=False)["study"]
+            st = run_study("pi2aan", n, 1, Path(tmp) / "s", "short", workers, figures=False, progress=False)["timing"]
         x = st["speed_x_real_time"]
         print(f"pi2aan-study, {n} subject(s) on {workers} worker(s), bags and analysis included "
               f"[simulated subject-s / wall s] | {x:.0f} | 2000 (goal) | {x / 2000:.2f}")
@@ -91,7 +91,7 @@ def main() -> int:
         n = a.paper_subjects
         with tempfile.TemporaryDirectory(prefix="bench-study-") as tmp:
             workers = min(n, os.cpu_count() or 1)
-            st = run_study("pi2aan", n, 1, Path(tmp) / "s", "paper", workers, figures=False, progress=False)["study"]
+            st = run_study("pi2aan", n, 1, Path(tmp) / "s", "paper", workers, figures=False, progress=False)["timing"]
         print(f"paper protocol (Sec. III-C, 71 min), {n} subjects, PI2-AAN, on {workers} worker(s), bags and analysis "
               f"included [wall s] | {st['wall_seconds']:.1f} | 60 (one minute) | {st['wall_seconds'] / 60:.2f}")
         print(f"paper protocol, {n} subjects [simulated subject-s / wall s] | {st['speed_x_real_time']:.0f} | "

@@ -20,7 +20,10 @@ def test_study_writes_analysable_bags_and_the_summary_contract(tmp_path):
     summary = run_study("pi2aan", 2, 7, tmp_path / "study", workers=2, config_dir=ROOT / "config",
                         overrides=TINY, figures=False, progress=False)
     on_disk = json.loads((tmp_path / "study" / "summary.json").read_text())
-    assert on_disk["study"]["subjects"] == 2 and on_disk["study"]["speed_x_real_time"] > 0
+    assert on_disk["study"]["subjects"] == 2 and "timing" not in on_disk  # summary.json: results only
+    timing = json.loads((tmp_path / "study" / "timing.json").read_text())
+    assert timing["subjects_run"] == 2 and timing["speed_x_real_time"] > 0 and timing["engine"] == "local processes"
+    assert [p["bag"] for p in on_disk["study"]["per_subject"]] == ["bags/subject_00", "bags/subject_01"]
     for label in ("BSLN", "T-1", "T-2", "PT-1", "PT-2"):
         assert np.isfinite(summary["sessions"][label]["rms_error_deg"]), label
     assert set(summary["intervention_on_time_pct"]) == {"T-1", "T-2"}
@@ -57,6 +60,51 @@ def test_existing_output_refused(tmp_path):
     (tmp_path / "bags" / "subject_00").mkdir(parents=True)
     with pytest.raises(FileExistsError, match="subject_00 exists"):
         run_study("none", 1, 1, tmp_path, workers=1, overrides=TINY, figures=False, progress=False)
+
+
+def test_resume_runs_only_the_missing_subjects_and_gives_the_same_summary(tmp_path):
+    kw = dict(config_dir=ROOT / "config", overrides=TINY, figures=False, progress=False)
+    run_study("pi2aan", 3, 5, tmp_path, workers=1, **kw)
+    first = (tmp_path / "summary.json").read_bytes()
+    # an interrupted run: subject 1's analysis never written, subject 2's bag left half-written
+    (tmp_path / "subjects" / "subject_01.pkl").unlink()
+    import shutil
+
+    shutil.rmtree(tmp_path / "bags" / "subject_02")
+    (tmp_path / "bags" / ".subject_02.partial-1-abcd").mkdir()
+    (tmp_path / "summary.json").unlink()
+    with pytest.raises(FileExistsError, match="--resume"):
+        run_study("pi2aan", 3, 5, tmp_path, workers=1, **kw)
+    run_study("pi2aan", 3, 5, tmp_path, workers=1, resume=True, **kw)
+    timing = json.loads((tmp_path / "timing.json").read_text())
+    assert timing["subjects_run"] == 2 and timing["subjects_resumed"] == 1
+    assert [p["subject"] for p in timing["per_subject"]] == [1, 2]
+    assert (tmp_path / "summary.json").read_bytes() == first
+    assert not list((tmp_path / "bags").glob(".*partial*"))
+    # other settings into the same folder are refused, not mixed
+    with pytest.raises(ValueError, match="other settings"):
+        run_study("none", 3, 5, tmp_path, workers=1, resume=True, **kw)
+
+
+def test_a_failing_subject_is_named_and_the_study_is_incomplete(tmp_path, monkeypatch, capsys):
+    import insilico_study.study as study
+
+    real = study.record_subject
+
+    def flaky(job, report=None, bag=None):
+        if job.subject_index == 1:
+            raise FloatingPointError("the plant diverged")
+        return real(job, report, bag)
+
+    monkeypatch.setattr(study, "record_subject", flaky)
+    with pytest.raises(study.StudyIncomplete, match="subject_01: FloatingPointError: the plant diverged"):
+        run_study("none", 2, 1, tmp_path, workers=1, overrides=TINY, figures=False, progress=False)
+    assert not (tmp_path / "summary.json").exists()
+    assert (tmp_path / "subjects" / "subject_00.pkl").exists()  # the good subject is kept for --resume
+    rc = study.run_command("pi2aan-study", lambda: run_study("none", 2, 1, tmp_path, workers=1, overrides=TINY,
+                                                             figures=False, progress=False, resume=True))
+    assert rc == 1
+    assert "pi2aan-study: incomplete:" in capsys.readouterr().err
 
 
 def test_comparison_table_has_every_learner_and_column(tmp_path):

@@ -4,9 +4,17 @@ Each subject runs the whole protocol in :class:`insilico_study.closed_loop.Close
 objects the nodes use, no ROS — and is written as a session bag of the recorder's layout (the
 topics the analysis reads: plan, target, joint states, heel strikes, landscapes, J, modes,
 session state). `pi2aan-analyze`'s code then makes the figures and `summary.json` from those bags,
-so a simulated study and a recorded one are analysed the same way. Subjects run in parallel
-processes (one per core by default); each subject is independent and seeded, so the result does
-not depend on the number of workers.
+so a simulated study and a recorded one are analysed the same way. Subjects run as independent
+tasks (insilico_study.engine): on local processes (one per core by default) or on the workers of a
+Dask cluster (``--scheduler`` / ``--cluster``). Each subject is seeded by its job alone, so
+``summary.json`` is the same bits whatever ran it; wall times go to ``timing.json``.
+
+Each task writes its subject's bag under ``out/bags`` (a shared filesystem on a cluster: the
+workers write, the client reads nothing but the returned analysis) and its analysis to
+``out/subjects/<subject>.pkl``. The bag is written under a temporary name and renamed when it is
+complete, and the analysis file is written after it, so a subject is either complete (both exist)
+or absent; ``--resume`` re-runs only the absent ones. A subject that fails is named with its error,
+and the study is then incomplete: no summary is written and the command exits 1.
 
     pi2aan-study --learner pi2aan --subjects 10 --seed 1 --profile short --out results/study
 """
@@ -14,21 +22,28 @@ not depend on the number of workers.
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import hashlib
 import json
 import math
 import os
+import pickle
+import shutil
 import sys
 import time
-from dataclasses import dataclass
-from multiprocessing import get_context
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .closed_loop import ClosedLoop, load_closed_loop_config
+from .engine import Engine, EngineSpec, TaskOutcome, make_engine
+from .progress import StudyProgress
 
-__all__ = ["SubjectJob", "record_subject", "run_study", "compare_learners", "LEARNERS", "main", "compare_main"]
+__all__ = ["SubjectJob", "StudyIncomplete", "record_subject", "run_subject", "run_study", "compare_learners",
+           "LEARNERS", "main", "compare_main", "add_engine_arguments", "engine_spec"]
 
 #: the learners compared on the same subjects and seeds: (name, learner, learner parameter changes).
 #: The fixed landscapes' g are this project's choices: 0.2 /deg is the stiffest field that keeps the
@@ -47,6 +62,19 @@ ROOT_CONFIG = Path(__file__).resolve().parents[3] / "config"
 JS_BLOCK = 2000  # joint states per block write: 20 s at 100 Hz
 
 
+PROGRESS_EVERY_S = 30.0  # simulated seconds between a task's progress reports
+
+
+class StudyIncomplete(RuntimeError):
+    """Some subjects failed: the study has no summary (exit 1), the failures are named."""
+
+    def __init__(self, failures: dict[str, str], out: Path) -> None:
+        self.failures = failures
+        first = {k: v.splitlines()[0] for k, v in failures.items()}
+        super().__init__(f"{out}: {len(failures)} subject(s) failed, no summary written: "
+                         + "; ".join(f"{k}: {v}" for k, v in sorted(first.items())))
+
+
 @dataclass(frozen=True)
 class SubjectJob:
     bag: str
@@ -57,9 +85,69 @@ class SubjectJob:
     learner: str
     overrides: dict[str, dict] | None = None
 
+    @property
+    def name(self) -> str:
+        return Path(self.bag).name
 
-def record_subject(job: SubjectJob) -> dict[str, Any]:
-    """Run one subject through the protocol and write its session bag; returns run statistics."""
+    def fingerprint(self) -> str:
+        """What makes this subject's result: the job and the parameter files it reads."""
+        h = hashlib.sha256(json.dumps({k: v for k, v in asdict(self).items() if k != "bag"}, sort_keys=True,
+                                      default=str).encode())
+        for f in sorted(Path(self.config_dir).glob("*.yaml")):
+            h.update(f.name.encode() + f.read_bytes())
+        return h.hexdigest()
+
+
+def result_path(job: SubjectJob) -> Path:
+    """Where the task leaves the subject's analysis: ``<out>/subjects/<subject>.pkl``."""
+    return Path(job.bag).parent.parent / "subjects" / f"{job.name}.pkl"
+
+
+def run_subject(job: SubjectJob, report: Callable[[float], None] | None = None) -> dict[str, Any]:
+    """The task: record the subject's bag (under a temporary name, renamed when complete), then
+    write its analysis next to the other subjects'. Returns what it wrote."""
+    final = Path(job.bag)
+    tmp = final.with_name(f".{final.name}.partial-{os.getpid()}-{os.urandom(4).hex()}")
+    try:
+        stats = record_subject(job, report, bag=tmp)
+        if final.exists():  # a worker that was lost after its rename: the same bits, keep one
+            shutil.rmtree(tmp)
+        else:
+            os.replace(tmp, final)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    # the bag as the study names it, relative to --out: the summary is the same bits wherever the
+    # study ran (another folder, a cluster's shared filesystem)
+    stats["bag"] = str(Path("bags") / final.name)
+    stats["result"] = dataclasses.replace(stats["result"], path=Path(stats["bag"]))
+    res = result_path(job)
+    res.parent.mkdir(parents=True, exist_ok=True)
+    part = res.with_name(f".{res.name}.partial-{os.getpid()}")
+    part.write_bytes(pickle.dumps({"fingerprint": job.fingerprint(), "stats": stats}))
+    os.replace(part, res)
+    return stats
+
+
+def _load_done(job: SubjectJob) -> dict[str, Any] | None:
+    """A complete subject's stats (bag and analysis both there), else None."""
+    res = result_path(job)
+    if not (res.is_file() and Path(job.bag).is_dir()):
+        return None
+    try:
+        done = pickle.loads(res.read_bytes())
+    except Exception as exc:
+        raise ValueError(f"{res}: unreadable ({exc}); delete it to re-run {job.name}") from None
+    if done.get("fingerprint") != job.fingerprint():
+        raise ValueError(f"{res}: made with other settings or parameter files than this study's; "
+                         "expected the same command and config (use a new --out)")
+    return done["stats"]
+
+
+def record_subject(job: SubjectJob, report: Callable[[float], None] | None = None,
+                   bag: str | Path | None = None) -> dict[str, Any]:
+    """Run one subject through the protocol and write its session bag (at ``bag``, by default the
+    job's); returns the bag's analysis and run statistics."""
     from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Time as Time
     from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Float64 as Float64
     from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as Header
@@ -80,8 +168,11 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
     def stamp(ns: int) -> Any:
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
+    bag_path = Path(bag if bag is not None else job.bag)
+    report_every = int(PROGRESS_EVERY_S * 1e9)
+    next_report = [report_every]
     t_start = time.perf_counter()
-    with BagWriter(Path(job.bag), split_seconds=60.0, fsync=False) as w:
+    with BagWriter(bag_path, split_seconds=60.0, fsync=False) as w:
         w.add_topic("/session/plan", "std_msgs/msg/String", latched=True)
         w.add_topic("/session/state", "std_msgs/msg/String", latched=True)
         w.add_topic(TARGET_TOPIC, "std_msgs/msg/Float64MultiArray", latched=True)
@@ -121,6 +212,9 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
         def on_sample(k, s, ps, cmd, bout) -> None:
             nonlocal written_events, last_bout, target_written, n_T, tau_T, g2_T
             ns = sample_stamp_ns(k, rate)  # = loop.stamp_ns(k)
+            if report is not None and ns >= next_report[0]:
+                next_report[0] += report_every
+                report(ns * 1e-9)
             if bout is not last_bout:
                 last_bout = bout
                 write("/session/state", String(data=bout.label if bout is not None else "rest"), ns)
@@ -159,69 +253,124 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
     from session_analysis.statistics import analyse_session
 
     t_run = time.perf_counter()
-    result = analyse_session(load_session(job.bag))  # the bag as written, by pi2aan-analyze's code
+    result = analyse_session(load_session(bag_path))  # the bag as written, by pi2aan-analyze's code
     t_end = time.perf_counter()
-    return {"result": result, "run_wall_s": t_run - t_start, "analysis_wall_s": t_end - t_run, "bag": job.bag,
+    if report is not None:
+        report(loop.samples / cfg.sim.sample_rate_hz)
+    return {"result": result, "run_wall_s": t_run - t_start, "analysis_wall_s": t_end - t_run, "bag": str(bag_path),
             "subject": job.subject_index, "sim_seconds": loop.samples / cfg.sim.sample_rate_hz,
             "mean_abs_tau_T_nm": tau_T / n_t, "mean_g2_T": g2_T / n_t}
 
 
+def _subject_task(job: SubjectJob, report: Callable[[float], None]) -> dict[str, Any]:
+    return run_subject(job, report)
+
+
 def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: str = "short",
               workers: int | None = None, config_dir: str | Path = ROOT_CONFIG,
-              overrides: dict[str, dict] | None = None, figures: bool = True, progress: bool = True) -> dict[str, Any]:
-    """Run ``subjects`` simulated subjects, write their bags under ``out/bags`` and analyse them."""
-    from session_analysis.summary import write_results
+              overrides: dict[str, dict] | None = None, figures: bool = True, progress: bool = True,
+              engine: Engine | None = None, resume: bool = False) -> dict[str, Any]:
+    """Run ``subjects`` simulated subjects, write their bags under ``out/bags`` and analyse them.
+
+    ``engine`` runs the subjects (default: local processes, ``workers`` of them, for this call).
+    With ``resume`` the complete subjects of an earlier run into ``out`` are kept, the rest run;
+    without it, an existing subject is refused. Returns the summary as written to summary.json,
+    plus the wall times of timing.json under ``"timing"``. Raises :class:`StudyIncomplete` when a
+    subject failed."""
+    from session_analysis.summary import json_safe, write_results
+    from training_session.protocol import make_plan
 
     out = Path(out)
     (out / "bags").mkdir(parents=True, exist_ok=True)
     jobs = [SubjectJob(str(out / "bags" / f"subject_{i:02d}"), str(config_dir), profile, seed, i, learner, overrides)
             for i in range(subjects)]
+    stats: dict[str, dict[str, Any]] = {}
     for j in jobs:
-        if Path(j.bag).exists():
-            raise FileExistsError(f"{j.bag} exists: choose an empty --out folder")
-    workers = max(1, min(workers or os.cpu_count() or 1, subjects))
+        for stale in Path(j.bag).parent.glob(f".{j.name}.partial-*"):
+            shutil.rmtree(stale, ignore_errors=True)  # a task that did not finish: never a result
+        done = _load_done(j) if resume else None
+        if done is not None:
+            stats[j.name] = done
+        elif Path(j.bag).exists() or result_path(j).exists():
+            if not resume:
+                raise FileExistsError(f"{j.bag} exists: choose an empty --out folder, or --resume")
+            shutil.rmtree(j.bag, ignore_errors=True)  # a bag without its analysis: run it again
+            result_path(j).unlink(missing_ok=True)
+    todo = [j for j in jobs if j.name not in stats]
+    plan_s = make_plan(load_closed_loop_config(config_dir, profile, overrides=overrides).profile).end
+    own = engine is None
+    eng = engine or make_engine(EngineSpec(workers=max(1, min(workers or os.cpu_count() or 1, max(len(todo), 1)))))
+    bar = StudyProgress(subjects, plan_s, enabled=progress, done=len(stats))
     t0 = time.perf_counter()
-    results = []
-    if workers == 1:
-        for j in jobs:
-            results.append(record_subject(j))
-            _progress(progress, len(results), subjects, t0)
-    else:
-        with get_context("spawn").Pool(workers) as pool:
-            for r in pool.imap_unordered(record_subject, jobs):
-                results.append(r)
-                _progress(progress, len(results), subjects, t0)
+    failures: dict[str, str] = {}
+    try:
+        for outcome in eng.run(_subject_task, [(j.name, j) for j in todo], bar.report):
+            _collect(outcome, stats, failures)
+            bar.finished(outcome.key, outcome.ok)
+    finally:
+        bar.close()
+        if own:
+            eng.close()
     wall = time.perf_counter() - t0
-    results.sort(key=lambda r: r["subject"])
-    summary = write_results([r.pop("result") for r in results], out, figures=figures)
+    if failures:
+        raise StudyIncomplete(failures, out)
+    results = [stats[j.name] for j in jobs]
+    summary = write_results([r["result"] for r in results], out, figures=figures)
+    per_subject = [{k: v for k, v in r.items() if k not in ("result", "run_wall_s", "analysis_wall_s")}
+                   for r in results]
     sim_s = sum(r["sim_seconds"] for r in results)
-    summary["study"] = {"learner": learner, "subjects": subjects, "seed": seed, "profile": profile, "workers": workers,
-                        "simulated_seconds": sim_s, "wall_seconds": wall, "speed_x_real_time": sim_s / wall,
-                        "per_subject": results}
-    from session_analysis.summary import json_safe
-
+    summary["study"] = {"learner": learner, "subjects": subjects, "seed": seed, "profile": profile,
+                        "simulated_seconds": sim_s, "per_subject": per_subject}
     (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
-    if progress:
-        run = sum(r["run_wall_s"] for r in results)
-        ana = sum(r["analysis_wall_s"] for r in results)
-        print(f"pi2aan-study: {subjects} subject(s), {sim_s:.0f} simulated s in {wall:.1f} wall s "
-              f"= {sim_s / wall:.0f} x real time on {workers} worker(s) (per subject: protocol and bag "
-              f"{run / subjects:.1f} s, analysis of the bag {ana / subjects:.1f} s); results in {out}", flush=True)
+    ran = [stats[j.name] for j in todo]
+    sim_ran = sum(r["sim_seconds"] for r in ran)
+    timing = {"engine": eng.name, "workers": eng.workers, "subjects_run": len(ran), "subjects_resumed":
+              subjects - len(ran), "simulated_seconds_run": sim_ran, "wall_seconds": wall,
+              "speed_x_real_time": sim_ran / wall if wall > 0 else float("nan"),
+              "per_subject": [{"subject": r["subject"], "run_wall_s": r["run_wall_s"],
+                               "analysis_wall_s": r["analysis_wall_s"]} for r in ran]}
+    (out / "timing.json").write_text(json.dumps(json_safe(timing), indent=2))
+    if progress and ran:
+        run = sum(r["run_wall_s"] for r in ran)
+        ana = sum(r["analysis_wall_s"] for r in ran)
+        resumed = f", {subjects - len(ran)} resumed" if len(ran) < subjects else ""
+        print(f"pi2aan-study: {len(ran)} subject(s){resumed}, {sim_ran:.0f} simulated s in {wall:.1f} wall s "
+              f"= {sim_ran / wall:.0f} x real time on {eng.workers} worker(s) ({eng.name}; per subject: protocol and "
+              f"bag {run / len(ran):.1f} s, analysis of the bag {ana / len(ran):.1f} s); results in {out}",
+              file=sys.stderr, flush=True)
+    summary["timing"] = timing
     return summary
+
+
+def _collect(outcome: TaskOutcome, stats: dict[str, dict[str, Any]], failures: dict[str, str]) -> None:
+    if outcome.ok:
+        stats[outcome.key] = outcome.result
+    else:
+        failures[outcome.key] = outcome.error or "failed"
+        print(f"pi2aan-study: {outcome.key} failed: {(outcome.error or '').strip()}", file=sys.stderr, flush=True)
 
 
 def compare_learners(subjects: int, seed: int, out: str | Path, profile: str = "short", workers: int | None = None,
                      config_dir: str | Path = ROOT_CONFIG, overrides: dict[str, dict] | None = None,
                      learners: tuple[tuple[str, str, dict], ...] = LEARNERS, figures: bool = True,
-                     progress: bool = True) -> list[dict[str, Any]]:
-    """Run every learner on the same subjects and seeds; write comparison.md and comparison.csv."""
+                     progress: bool = True, engine: Engine | None = None,
+                     resume: bool = False) -> list[dict[str, Any]]:
+    """Run every learner on the same subjects and seeds; write comparison.md and comparison.csv.
+    One engine serves every learner's study (its workers start once)."""
     out = Path(out)
     rows = []
-    for name, learner, changes in learners:
-        over = {k: dict(v) for k, v in (overrides or {}).items()}
-        over.setdefault("learner", {}).update(changes)
-        summary = run_study(learner, subjects, seed, out / name, profile, workers, config_dir, over, figures, progress)
-        rows.append(_comparison_row(name, summary))
+    own = engine is None
+    eng = engine or make_engine(EngineSpec(workers=max(1, min(workers or os.cpu_count() or 1, subjects))))
+    try:
+        for name, learner, changes in learners:
+            over = {k: dict(v) for k, v in (overrides or {}).items()}
+            over.setdefault("learner", {}).update(changes)
+            summary = run_study(learner, subjects, seed, out / name, profile, workers, config_dir, over, figures,
+                                progress, engine=eng, resume=resume)
+            rows.append(_comparison_row(name, summary))
+    finally:
+        if own:
+            eng.close()
     cols = list(rows[0])
     (out / "comparison.csv").write_text(
         "\n".join([",".join(cols)] + [",".join(_fmt(r[c]) for c in cols) for r in rows]) + "\n"
@@ -263,11 +412,39 @@ def _fmt(x: Any) -> str:
     return str(x)
 
 
-def _progress(on: bool, done: int, total: int, t0: float) -> None:
-    if on:
-        bar = "#" * int(30 * done / total)
-        print(f"\r[{bar:<30}] {done}/{total} subjects, {time.perf_counter() - t0:.0f} s",
-              end="\n" if done == total else "", file=sys.stderr, flush=True)
+def add_engine_arguments(ap: argparse.ArgumentParser) -> None:
+    """--workers, --scheduler, --cluster, --cluster-config and --resume, shared by the study commands."""
+    g = ap.add_argument_group("where the subjects run (docs/study.md, 'On a cluster')")
+    g.add_argument("--workers", type=int, default=None,
+                   help="local worker processes, or the workers of --cluster local (default: one per core)")
+    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on the workers of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    g.add_argument("--cluster", default=None, choices=("local", "slurm", "pbs"),
+                   help="start a Dask cluster: local processes, or SLURM/PBS jobs through dask-jobqueue")
+    g.add_argument("--cluster-config", default=None, metavar="FILE",
+                   help="YAML mapping of the cluster's options (SLURMCluster/PBSCluster keywords, plus 'jobs')")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the complete subjects of an interrupted run into --out and run the rest")
+
+
+def engine_spec(a: argparse.Namespace) -> EngineSpec:
+    return EngineSpec(workers=a.workers, scheduler=a.scheduler, cluster=a.cluster, cluster_config=a.cluster_config)
+
+
+def run_command(prog: str, body: Callable[[], Any]) -> int:
+    """The exit-code convention of the study commands: 0 done, 1 incomplete, 2 bad options/config."""
+    try:
+        body()
+    except StudyIncomplete as exc:
+        print(f"{prog}: incomplete: {exc}", file=sys.stderr)
+        return 1
+    except (FileExistsError, ValueError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted; run the same command with --resume to finish", file=sys.stderr)
+        return 130
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -276,21 +453,22 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--subjects", type=int, default=10)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--profile", default="short", choices=("short", "paper"))
-    ap.add_argument("--workers", type=int, default=None, help="parallel processes (default: one per core)")
     ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files")
     ap.add_argument("--population", default="default", choices=("default", "non-learner"),
                     help="the drawn subjects, or the same subjects with every learning rate zero (a control)")
     ap.add_argument("--out", required=True)
+    add_engine_arguments(ap)
     a = ap.parse_args(argv)
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
     over = {"sim": {"population_kind": a.population}}
-    try:
-        run_study(a.learner, a.subjects, a.seed, a.out, a.profile, a.workers, a.config, over)
-    except (FileExistsError, ValueError) as exc:
-        print(f"pi2aan-study: error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+
+    def body() -> None:
+        with make_engine(engine_spec(a)) as eng:
+            run_study(a.learner, a.subjects, a.seed, a.out, a.profile, a.workers, a.config, over, engine=eng,
+                      resume=a.resume)
+
+    return run_command("pi2aan-study", body)
 
 
 def compare_main(argv: list[str] | None = None) -> int:
@@ -299,17 +477,17 @@ def compare_main(argv: list[str] | None = None) -> int:
     ap.add_argument("--subjects", type=int, default=10)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--profile", default="short", choices=("short", "paper"))
-    ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--config", default=str(ROOT_CONFIG))
     ap.add_argument("--out", required=True)
+    add_engine_arguments(ap)
     a = ap.parse_args(argv)
-    try:
-        compare_learners(a.subjects, a.seed, a.out, a.profile, a.workers, a.config)
-    except (FileExistsError, ValueError) as exc:
-        print(f"pi2aan-compare: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"pi2aan-compare: {Path(a.out) / 'comparison.md'}")
-    return 0
+
+    def body() -> None:
+        with make_engine(engine_spec(a)) as eng:
+            compare_learners(a.subjects, a.seed, a.out, a.profile, a.workers, a.config, engine=eng, resume=a.resume)
+        print(f"pi2aan-compare: {Path(a.out) / 'comparison.md'}")
+
+    return run_command("pi2aan-compare", body)
 
 
 if __name__ == "__main__":
