@@ -312,6 +312,8 @@ def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: 
         if own:
             eng.close()
     wall = time.perf_counter() - t0
+    for stale in (out / "bags").glob(".subject_*.partial-*"):
+        shutil.rmtree(stale, ignore_errors=True)  # left by a worker that died; its subject ran elsewhere
     if failures:
         raise StudyIncomplete(failures, out)
     results = [stats[j.name] for j in jobs]
