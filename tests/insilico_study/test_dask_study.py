@@ -17,7 +17,6 @@ import threading
 from pathlib import Path
 
 import pytest
-
 from rostest_utils import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]

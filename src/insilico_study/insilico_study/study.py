@@ -39,10 +39,11 @@ from typing import Any
 import numpy as np
 
 from .closed_loop import ClosedLoop, load_closed_loop_config
-from .engine import Engine, EngineSpec, TaskOutcome, make_engine
+from .engine import Engine, EngineSpec, make_engine
 from .progress import StudyProgress
 
-__all__ = ["SubjectJob", "StudyIncomplete", "record_subject", "run_subject", "run_study", "compare_learners",
+__all__ = ["SubjectJob", "StudyIncomplete", "StudyRun", "record_subject", "run_subject", "prepare_study",
+           "run_subjects", "finish_study", "run_study", "compare_learners",
            "LEARNERS", "main", "compare_main", "add_engine_arguments", "engine_spec"]
 
 #: the learners compared on the same subjects and seeds: (name, learner, learner parameter changes).
@@ -266,21 +267,33 @@ def _subject_task(job: SubjectJob, report: Callable[[float], None]) -> dict[str,
     return run_subject(job, report)
 
 
-def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: str = "short",
-              workers: int | None = None, config_dir: str | Path = ROOT_CONFIG,
-              overrides: dict[str, dict] | None = None, figures: bool = True, progress: bool = True,
-              engine: Engine | None = None, resume: bool = False) -> dict[str, Any]:
-    """Run ``subjects`` simulated subjects, write their bags under ``out/bags`` and analyse them.
+@dataclass
+class StudyRun:
+    """One study's subjects: those already complete (``stats``) and those to run (``todo``)."""
 
-    ``engine`` runs the subjects (default: local processes, ``workers`` of them, for this call).
-    With ``resume`` the complete subjects of an earlier run into ``out`` are kept, the rest run;
-    without it, an existing subject is refused. Returns the summary as written to summary.json,
-    plus the wall times of timing.json under ``"timing"``. Raises :class:`StudyIncomplete` when a
-    subject failed."""
-    from session_analysis.summary import json_safe, write_results
+    out: Path
+    learner: str
+    seed: int
+    profile: str
+    jobs: list[SubjectJob]
+    stats: dict[str, dict[str, Any]]
+    plan_s: float
+
+    @property
+    def todo(self) -> list[SubjectJob]:
+        return [j for j in self.jobs if j.name not in self.stats]
+
+
+def prepare_study(learner: str, subjects: int, seed: int, out: str | Path, profile: str = "short",
+                  config_dir: str | Path = ROOT_CONFIG, overrides: dict[str, dict] | None = None,
+                  resume: bool = False) -> StudyRun:
+    """The study's jobs, with the complete subjects of an earlier run kept where ``resume``; an
+    existing subject without ``resume`` is refused (FileExistsError), as are results made with
+    other settings (ValueError). The configuration is checked here, before any task starts."""
     from training_session.protocol import make_plan
 
     out = Path(out)
+    plan_s = make_plan(load_closed_loop_config(config_dir, profile, overrides=overrides).profile).end
     (out / "bags").mkdir(parents=True, exist_ok=True)
     jobs = [SubjectJob(str(out / "bags" / f"subject_{i:02d}"), str(config_dir), profile, seed, i, learner, overrides)
             for i in range(subjects)]
@@ -296,60 +309,93 @@ def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: 
                 raise FileExistsError(f"{j.bag} exists: choose an empty --out folder, or --resume")
             shutil.rmtree(j.bag, ignore_errors=True)  # a bag without its analysis: run it again
             result_path(j).unlink(missing_ok=True)
-    todo = [j for j in jobs if j.name not in stats]
-    plan_s = make_plan(load_closed_loop_config(config_dir, profile, overrides=overrides).profile).end
-    own = engine is None
-    eng = engine or make_engine(EngineSpec(workers=max(1, min(workers or os.cpu_count() or 1, max(len(todo), 1)))))
-    bar = StudyProgress(subjects, plan_s, enabled=progress, done=len(stats))
-    t0 = time.perf_counter()
+    return StudyRun(out, learner, seed, profile, jobs, stats, plan_s)
+
+
+def run_subjects(engine: Engine, studies: list[StudyRun], progress: bool = True) -> float:
+    """Run every study's missing subjects as one batch of tasks (a sweep keeps every worker busy
+    across its points); returns the wall seconds. Raises StudyIncomplete naming the failures."""
+    todo = {f"{i}/{j.name}": (st, j) for i, st in enumerate(studies) for j in st.todo}
+    total = sum(len(st.jobs) for st in studies)
+    plan_s = max((st.plan_s for st in studies), default=1.0)
+    bar = StudyProgress(total, plan_s, enabled=progress, done=total - len(todo))
     failures: dict[str, str] = {}
+    t0 = time.perf_counter()
     try:
-        for outcome in eng.run(_subject_task, [(j.name, j) for j in todo], bar.report):
-            _collect(outcome, stats, failures)
+        for outcome in engine.run(_subject_task, [(k, j) for k, (_, j) in todo.items()], bar.report):
+            st, job = todo[outcome.key]
+            if outcome.ok:
+                st.stats[job.name] = outcome.result
+            else:
+                where = job.name if len(studies) == 1 else f"{st.out.name}/{job.name}"
+                failures[where] = outcome.error or "failed"
+                print(f"pi2aan-study: {where} failed: {(outcome.error or '').strip()}", file=sys.stderr, flush=True)
             bar.finished(outcome.key, outcome.ok)
     finally:
         bar.close()
-        if own:
-            eng.close()
-    wall = time.perf_counter() - t0
-    for stale in (out / "bags").glob(".subject_*.partial-*"):
-        shutil.rmtree(stale, ignore_errors=True)  # left by a worker that died; its subject ran elsewhere
+    for st in studies:
+        for stale in (st.out / "bags").glob(".subject_*.partial-*"):
+            shutil.rmtree(stale, ignore_errors=True)  # left by a worker that died; its subject ran elsewhere
     if failures:
-        raise StudyIncomplete(failures, out)
-    results = [stats[j.name] for j in jobs]
+        raise StudyIncomplete(failures, studies[0].out if len(studies) == 1 else studies[0].out.parent)
+    return time.perf_counter() - t0
+
+
+def finish_study(st: StudyRun, engine: Engine, wall: float, ran: list[str], figures: bool = True,
+                 progress: bool = True) -> dict[str, Any]:
+    """Group statistics of a complete study: summary.json (results only) and timing.json."""
+    from session_analysis.summary import json_safe, write_results
+
+    out, subjects = st.out, len(st.jobs)
+    results = [st.stats[j.name] for j in st.jobs]
     summary = write_results([r["result"] for r in results], out, figures=figures)
     per_subject = [{k: v for k, v in r.items() if k not in ("result", "run_wall_s", "analysis_wall_s")}
                    for r in results]
     sim_s = sum(r["sim_seconds"] for r in results)
-    summary["study"] = {"learner": learner, "subjects": subjects, "seed": seed, "profile": profile,
+    summary["study"] = {"learner": st.learner, "subjects": subjects, "seed": st.seed, "profile": st.profile,
                         "simulated_seconds": sim_s, "per_subject": per_subject}
     (out / "summary.json").write_text(json.dumps(json_safe(summary), indent=2))
-    ran = [stats[j.name] for j in todo]
-    sim_ran = sum(r["sim_seconds"] for r in ran)
-    timing = {"engine": eng.name, "workers": eng.workers, "subjects_run": len(ran), "subjects_resumed":
-              subjects - len(ran), "simulated_seconds_run": sim_ran, "wall_seconds": wall,
+    done = [st.stats[name] for name in ran]
+    sim_ran = sum(r["sim_seconds"] for r in done)
+    timing = {"engine": engine.name, "workers": engine.workers, "subjects_run": len(done),
+              "subjects_resumed": subjects - len(done), "simulated_seconds_run": sim_ran, "wall_seconds": wall,
               "speed_x_real_time": sim_ran / wall if wall > 0 else float("nan"),
               "per_subject": [{"subject": r["subject"], "run_wall_s": r["run_wall_s"],
-                               "analysis_wall_s": r["analysis_wall_s"]} for r in ran]}
+                               "analysis_wall_s": r["analysis_wall_s"]} for r in done]}
     (out / "timing.json").write_text(json.dumps(json_safe(timing), indent=2))
-    if progress and ran:
-        run = sum(r["run_wall_s"] for r in ran)
-        ana = sum(r["analysis_wall_s"] for r in ran)
-        resumed = f", {subjects - len(ran)} resumed" if len(ran) < subjects else ""
-        print(f"pi2aan-study: {len(ran)} subject(s){resumed}, {sim_ran:.0f} simulated s in {wall:.1f} wall s "
-              f"= {sim_ran / wall:.0f} x real time on {eng.workers} worker(s) ({eng.name}; per subject: protocol and "
-              f"bag {run / len(ran):.1f} s, analysis of the bag {ana / len(ran):.1f} s); results in {out}",
-              file=sys.stderr, flush=True)
+    if progress and done:
+        run = sum(r["run_wall_s"] for r in done)
+        ana = sum(r["analysis_wall_s"] for r in done)
+        resumed = f", {subjects - len(done)} resumed" if len(done) < subjects else ""
+        print(f"pi2aan-study: {len(done)} subject(s){resumed}, {sim_ran:.0f} simulated s in {wall:.1f} wall s "
+              f"= {sim_ran / wall:.0f} x real time on {engine.workers} worker(s) ({engine.name}; per subject: "
+              f"protocol and bag {run / len(done):.1f} s, analysis of the bag {ana / len(done):.1f} s); "
+              f"results in {out}", file=sys.stderr, flush=True)
     summary["timing"] = timing
     return summary
 
 
-def _collect(outcome: TaskOutcome, stats: dict[str, dict[str, Any]], failures: dict[str, str]) -> None:
-    if outcome.ok:
-        stats[outcome.key] = outcome.result
-    else:
-        failures[outcome.key] = outcome.error or "failed"
-        print(f"pi2aan-study: {outcome.key} failed: {(outcome.error or '').strip()}", file=sys.stderr, flush=True)
+def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: str = "short",
+              workers: int | None = None, config_dir: str | Path = ROOT_CONFIG,
+              overrides: dict[str, dict] | None = None, figures: bool = True, progress: bool = True,
+              engine: Engine | None = None, resume: bool = False) -> dict[str, Any]:
+    """Run ``subjects`` simulated subjects, write their bags under ``out/bags`` and analyse them.
+
+    ``engine`` runs the subjects (default: local processes, ``workers`` of them, for this call).
+    With ``resume`` the complete subjects of an earlier run into ``out`` are kept, the rest run;
+    without it, an existing subject is refused. Returns the summary as written to summary.json,
+    plus the wall times of timing.json under ``"timing"``. Raises :class:`StudyIncomplete` when a
+    subject failed."""
+    st = prepare_study(learner, subjects, seed, out, profile, config_dir, overrides, resume)
+    ran = [j.name for j in st.todo]
+    own = engine is None
+    eng = engine or make_engine(EngineSpec(workers=max(1, min(workers or os.cpu_count() or 1, max(len(ran), 1)))))
+    try:
+        wall = run_subjects(eng, [st], progress)
+        return finish_study(st, eng, wall, ran, figures, progress)
+    finally:
+        if own:
+            eng.close()
 
 
 def compare_learners(subjects: int, seed: int, out: str | Path, profile: str = "short", workers: int | None = None,

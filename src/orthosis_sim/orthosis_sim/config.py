@@ -10,7 +10,38 @@ from gait_common.config import Config, ConfigError, load_params_file, param
 from .human import Subject
 from .population import as_non_learner, draw_subject
 
-__all__ = ["SimConfig", "SimNodeConfig"]
+__all__ = ["PERSON_FIELDS", "SimConfig", "SimNodeConfig", "parse_person_set"]
+
+
+#: the Subject fields a person_set may change: every number of the person model
+PERSON_FIELDS = tuple(f.name for f in dataclasses.fields(Subject) if f.type in (float, "float"))
+
+
+def parse_person_set(text: str) -> dict[str, float]:
+    """``"torque_perception_nm=0.5, slack_rate=0.01"`` -> ``{"torque_perception_nm": 0.5, ...}``;
+    an unknown name or a value that is not a number is a ConfigError naming it."""
+    out: dict[str, float] = {}
+    for item in filter(None, (x.strip() for x in text.split(","))):
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise ConfigError(f"parameter 'person_set' item {item!r}: expected name=value")
+        if name not in PERSON_FIELDS:
+            import difflib
+
+            close = difflib.get_close_matches(name, PERSON_FIELDS, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else f"; expected one of {', '.join(PERSON_FIELDS)}"
+            raise ConfigError(f"parameter 'person_set': unknown person parameter '{name}'{hint}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise ConfigError(f"parameter 'person_set' {name} = {value.strip()!r}: expected a number") from None
+    if out:
+        try:
+            Subject().with_(**out)
+        except ValueError as exc:
+            raise ConfigError(f"parameter 'person_set': {exc}") from None
+    return out
 
 
 @dataclass(frozen=True)
@@ -55,6 +86,11 @@ class SimConfig(Config):
         doc="the population as drawn, or the same subjects with every learning rate zero (a control)",
     )
     learning_bins: int = param(50, lo=4, hi=1000, doc="phase bins of the person's motor memory")
+    person_set: str = param(
+        "",
+        doc="person parameters set for every subject after the draw, 'name=value,name=value' (Subject's fields, "
+        "e.g. torque_perception_nm=0.5): how a sweep fixes a parameter the data do not pin down",
+    )
     teaching_frame: str = param(
         "presented", choices=("presented", "true_phase"),
         doc="what the person learns toward: the target as the orthosis presents it with each command "
@@ -62,6 +98,7 @@ class SimConfig(Config):
     )
 
     def check(self) -> None:
+        parse_person_set(self.person_set)
         n = self.physics_rate_hz / self.sample_rate_hz
         if abs(n - round(n)) > 1e-9:
             raise ConfigError(
@@ -88,8 +125,11 @@ class SimConfig(Config):
         """The subject this configuration names."""
         if self.subject_index < 0:
             d = Subject.default()
-            return d if self.population_kind == "default" else as_non_learner(d)
-        return draw_subject(self.population_seed, self.subject_index, self.population_kind)
+            subject = d if self.population_kind == "default" else as_non_learner(d)
+        else:
+            subject = draw_subject(self.population_seed, self.subject_index, self.population_kind)
+        changes = parse_person_set(self.person_set)
+        return subject.with_(**changes) if changes else subject
 
 
 @dataclass(frozen=True)
