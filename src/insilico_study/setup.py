@@ -24,6 +24,7 @@ setup(
             "pi2aan-study = insilico_study.study:main",
             "pi2aan-compare = insilico_study.study:compare_main",
             "pi2aan-reproduce = insilico_study.reproduce:main",
+            "pi2aan-sweep = insilico_study.sweep:main",
         ],
     },
 )

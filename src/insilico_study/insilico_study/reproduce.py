@@ -120,8 +120,9 @@ def findings(summary: dict[str, Any], t_windows: dict[str, tuple[float, float]])
     return out
 
 
-def _t_windows(config_dir: str | Path, profile: str) -> dict[str, tuple[float, float]]:
-    plan = make_plan(load_closed_loop_config(config_dir, profile).profile)
+def _t_windows(config_dir: str | Path, profile: str,
+               overrides: dict[str, dict] | None = None) -> dict[str, tuple[float, float]]:
+    plan = make_plan(load_closed_loop_config(config_dir, profile, overrides=overrides).profile)
     return {b.label: (b.start, b.end) for b in plan.bouts if b.label in T_LABELS}
 
 
