@@ -38,8 +38,9 @@ import numpy as np
 from training_session.protocol import make_plan
 
 from .closed_loop import load_closed_loop_config
+from .engine import Engine, EngineSpec, make_engine
 from .phase_floor import measure_phase_floor
-from .study import ROOT_CONFIG, run_study
+from .study import ROOT_CONFIG, add_engine_arguments, engine_spec, run_command, run_study
 
 __all__ = ["READINGS", "FINDINGS", "findings", "reproduce", "main"]
 
@@ -128,9 +129,12 @@ def _t_windows(config_dir: str | Path, profile: str,
 
 def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper", workers: int | None = None,
               config_dir: str | Path = ROOT_CONFIG, readings: tuple[tuple[str, dict[str, str]], ...] = READINGS,
-              progress: bool = True) -> list[dict[str, Any]]:
+              progress: bool = True, engine: Engine | None = None, resume: bool = False) -> list[dict[str, Any]]:
     """Run the matrix and the non-learner control; write reproduction.md and reproduction.json."""
     out = Path(out)
+    if engine is None:
+        with make_engine(EngineSpec(workers=workers)) as eng:
+            return reproduce(subjects, seed, out, profile, workers, config_dir, readings, progress, eng, resume)
     windows = _t_windows(config_dir, profile)
     runs = [(name, {"learner": dict(changes)}, f"reading_{i}") for i, (name, changes) in enumerate(readings, 1)]
     runs.append(("non-learner population, configured readings", {"sim": {"population_kind": "non-learner"}},
@@ -138,7 +142,7 @@ def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper",
     rows = []
     for name, over, folder in runs:
         summary = run_study("pi2aan", subjects, seed, out / folder, profile, workers, config_dir, over,
-                            figures=True, progress=progress)
+                            figures=True, progress=progress, engine=engine, resume=resume)
         rows.append({"reading": name, "folder": folder, "overrides": over, "findings": findings(summary, windows)})
     (out / "reproduction.json").write_text(json.dumps(rows, indent=2))
     head = "| finding | " + " | ".join(r["reading"] for r in rows) + " |"
@@ -162,19 +166,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--subjects", type=int, default=10)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--profile", default="paper", choices=("short", "paper"))
-    ap.add_argument("--workers", type=int, default=None, help="parallel processes (default: one per core)")
     ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files")
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out", required=True, help="output folder (one study per reading, reproduction.md)")
+    add_engine_arguments(ap)
     a = ap.parse_args(argv)
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
-    try:
-        reproduce(a.subjects, a.seed, a.out, a.profile, a.workers, a.config)
-    except (FileExistsError, ValueError) as exc:
-        print(f"pi2aan-reproduce: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"pi2aan-reproduce: {Path(a.out) / 'reproduction.md'}")
-    return 0
+
+    def body() -> None:
+        with make_engine(engine_spec(a)) as eng:
+            reproduce(a.subjects, a.seed, a.out, a.profile, a.workers, a.config, engine=eng, resume=a.resume)
+        print(f"pi2aan-reproduce: {Path(a.out) / 'reproduction.md'}")
+
+    return run_command("pi2aan-reproduce", body)
 
 
 if __name__ == "__main__":

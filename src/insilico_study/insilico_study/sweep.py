@@ -234,14 +234,16 @@ def sensitivity_figure(rows: list[dict[str, Any]], names: list[str], out: Path) 
 
     numeric = [n for n in names if all(isinstance(r[n], (int, float)) and not isinstance(r[n], bool) for r in rows)]
     reached = np.array([r["reached_compliance_T-1"] for r in rows], dtype=float)
-    on_t4 = np.array([r["on_time_T-4_pct"] for r in rows], dtype=float)
+    last_t = [lab for lab in T_LABELS if any(np.isfinite(r[f"on_time_{lab}_pct"]) for r in rows)]
+    last = last_t[-1] if last_t else "T-4"
+    on_last = np.array([r[f"on_time_{last}_pct"] for r in rows], dtype=float)
     panels = len(numeric) + (1 if len(numeric) >= 2 else 0)
     fig, axes = plt.subplots(1, max(panels, 1), figsize=(4.2 * max(panels, 1), 3.8), squeeze=False)
     axes = axes[0]
     for ax, name in zip(axes, numeric):
         x = np.array([r[name] for r in rows], dtype=float)
         ax.scatter(x, 100 * reached, c="tab:blue", label="reached compliance in T-1 [% of subjects]")
-        ax.scatter(x, on_t4, c="tab:red", marker="x", label="intervention on-time of T-4 [%]")
+        ax.scatter(x, on_last, c="tab:red", marker="x", label=f"intervention on-time of {last} [%]")
         ax.set_xlabel(name)
         ax.set_ylabel("[%]")
         ax.set_ylim(-5, 105)
