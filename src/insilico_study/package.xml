@@ -16,6 +16,12 @@
   <exec_depend>session_analysis</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- Dask (insilico_study.engine, pi2aan-sweep on a cluster): not in the ROS distribution; rosdep's
+       pip keys, installed with the pinned versions of constraints.txt by scripts/setup_venv.sh -->
+  <exec_depend>python3-distributed-pip</exec_depend>
+  <exec_depend>python3-dask-jobqueue-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
