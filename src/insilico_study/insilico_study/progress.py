@@ -54,7 +54,8 @@ class StudyProgress:
         if todo <= 0:
             return 1.0
         running = sum(min(s, self.plan_s) for s in self._sim.values())
-        return min(1.0, ((self.done - self.resumed) * self.plan_s + running) / (todo * self.plan_s))
+        finished = self.done + self.failed - self.resumed  # a failed subject has no time left to run
+        return min(1.0, (finished * self.plan_s + running) / (todo * self.plan_s))
 
     def line(self) -> str:
         f = self.fraction()
