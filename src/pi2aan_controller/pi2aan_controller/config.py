@@ -61,6 +61,18 @@ class PI2AANConfig(Config):
         doc="reading note 5: 'stride' decays sigma by gamma per stride (Sec. III-D); 'update' decays the "
         "variance sigma^2 by gamma per update (Algorithm 1, Sec. II-C); both restart at a mode change",
     )
+    exploration: str = param(
+        "decay", choices=("decay", "cma"),
+        doc="the exploration noise: 'decay', sigma decayed by gamma (the paper), or 'cma', its covariance adapted "
+        "from the probability-weighted samples of each update (PI2-CMA, Stulp & Sigaud 2012; the paper's Sec. V)",
+    )
+    cma_sigma_min: float = param(
+        0.003, lo=0.0, lo_open=True, doc="'cma': lower bound of the std along any direction", unit="1/deg"
+    )
+    cma_sigma_max: float = param(0.1, lo=0.0, lo_open=True, doc="'cma': upper bound of that std", unit="1/deg")
+    cma_learning_rate: float = param(
+        1.0, lo=0.0, hi=1.0, lo_open=True, doc="'cma': low-pass weight of the new covariance (1 = replace)"
+    )
     cost_error: str = param(
         "deadband", choices=("raw", "deadband"),
         doc="reading note 2: the error of (7) and (13): 'raw' theta_d - theta_m (2), or 'deadband', the "
@@ -82,6 +94,22 @@ class PI2AANConfig(Config):
     beta_u_deg: float = param(1.5, lo=0.0, lo_open=True, doc="compliance -> intervention above this mean J", unit="deg")
     beta_l_deg: float = param(0.5, lo=0.0, doc="intervention -> compliance below this mean J", unit="deg")
     J_init_deg: float = param(2.5, lo=0.0, doc="initial high-level cost J_init", unit="deg")
+    error_bounds: str = param(
+        "fixed", choices=("fixed", "adaptive"),
+        doc="beta_u, beta_l of (14): 'fixed' (the paper) or 'adaptive', lowered by bounds_factor each time a "
+        "compliance period has held for bounds_hold_epochs evaluations, never below bounds_floor_deg "
+        "(the paper's Sec. V; docs/pi2aan_extensions.md)",
+    )
+    bounds_hold_epochs: int = param(
+        8, lo=1, hi=10000, doc="'adaptive': evaluation epochs in compliance that earn one tightening"
+    )
+    bounds_factor: float = param(
+        0.9, lo=0.0, hi=1.0, lo_open=True, doc="'adaptive': beta_l and beta_u are multiplied by this per tightening"
+    )
+    bounds_floor_deg: float = param(
+        0.3, lo=0.0, doc="'adaptive': beta_l never below this (set from the subject's baseline variability)",
+        unit="deg",
+    )
     lambda_intervention: tuple[float, ...] = param(
         (80.0, 5.0), lo=0.0, doc="Lambda = [lambda_theta, lambda_g] of (7) in intervention mode"
     )
@@ -100,6 +128,16 @@ class PI2AANConfig(Config):
         if self.beta_l_deg >= self.beta_u_deg:
             raise ConfigError(
                 f"parameter 'beta_l_deg' = {self.beta_l_deg!r}: expected below beta_u_deg = {self.beta_u_deg!r}"
+            )
+        if self.cma_sigma_min > self.cma_sigma_max:
+            raise ConfigError(
+                f"parameter 'cma_sigma_min' = {self.cma_sigma_min!r}: expected at most cma_sigma_max = "
+                f"{self.cma_sigma_max!r}"
+            )
+        if self.error_bounds == "adaptive" and self.bounds_floor_deg > self.beta_l_deg:
+            raise ConfigError(
+                f"parameter 'bounds_floor_deg' = {self.bounds_floor_deg!r}: expected at most beta_l_deg = "
+                f"{self.beta_l_deg!r} (the bounds only tighten)"
             )
         _check_lambda("lambda_intervention", self.lambda_intervention)
         _check_lambda("lambda_compliance", self.lambda_compliance)
@@ -123,6 +161,12 @@ class ImpedanceConfig(Config):
 
     tau_max_nm: float = param(5.0, lo=0.0, lo_open=True, hi=50.0, doc="torque bound tau_max of (1)", unit="N*m")
     deadband_deg: float = param(1.0, lo=0.0, doc="dead-band theta_db of (3)", unit="deg")
+    field: str = param(
+        "assist", choices=("assist", "enhance"),
+        doc="the force field of (1): 'assist' toward theta_d (the paper), or 'enhance', the error-enhancing field "
+        "of the paper's Sec. V, the same law pushing away from theta_d (bounded by tau_max; the driver's limits "
+        "are unchanged)",
+    )
     g_max: float = param(2.0, lo=0.0, lo_open=True, doc="|g| is clipped to this (reading note 11)", unit="1/deg")
     P: int = param(10, lo=1, hi=200, doc="number of Gaussian kernels of the landscape (4)")
     N: int = param(10, lo=1, hi=200, doc="phase segments of a stride policy (the learner's N, Sec. II-B)")

@@ -147,20 +147,30 @@ def deadband(error_deg: np.ndarray | float, deadband_deg: float) -> np.ndarray |
     return xp.sign(e) * xp.maximum(xp.abs(e) - float(deadband_deg), 0.0)
 
 
+FIELDS = ("assist", "enhance")
+
+
 def impedance_torque(error_deg: np.ndarray | float, g: np.ndarray | float, tau_max: float,
-                     deadband_deg: float) -> np.ndarray | float:
+                     deadband_deg: float, field: str = "assist") -> np.ndarray | float:
     """τ = sign(Δθ)·τ_max·(1 − exp(−(Δθ·g)²)), eq. (1), with Δθ the dead-banded (3) raw error (2).
 
     ``error_deg`` is θ_d − θ_m in degrees, ``g`` in 1/deg, τ in N·m (the unit of
     ``tau_max``); positive τ pushes toward dorsiflexion when θ_d > θ_m. Python floats in give a
     float out; arrays broadcast.
+
+    ``field = "enhance"`` is the error-enhancing (destabilising) field the paper's Sec. V names:
+    the same law with the sign reversed, τ = −sign(Δθ)·τ_max·(1 − exp(−(Δθ·g)²)), so it pushes
+    away from θ_d beyond the dead-band, never harder than τ_max (docs/pi2aan_extensions.md).
     """
     if not tau_max >= 0.0:
         raise ValueError(f"tau_max = {tau_max!r}: expected a torque >= 0 N*m")
+    if field not in FIELDS:
+        raise ValueError(f"field = {field!r}: expected 'assist' or 'enhance'")
     xp = _ops(error_deg, g)
     dtheta = deadband(error_deg, deadband_deg)
     x = dtheta * (g if xp is _ScalarOps else np.asarray(g, dtype=float))
-    return xp.sign(dtheta) * float(tau_max) * -xp.expm1(-(x * x))
+    tau = xp.sign(dtheta) * float(tau_max) * -xp.expm1(-(x * x))
+    return -tau if field == "enhance" else tau
 
 
 def segment_of(phi: float, N: int) -> int:

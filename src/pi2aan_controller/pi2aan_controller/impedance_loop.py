@@ -159,7 +159,7 @@ class ImpedanceLoop:
                              g_max=self.cfg.g_max)
             g = max(g, 0.0)
         error_deg = theta_d_deg - math.degrees(theta_m_rad)
-        tau = float(impedance_torque(error_deg, g, self.cfg.tau_max_nm, self.cfg.deadband_deg))
+        tau = float(impedance_torque(error_deg, g, self.cfg.tau_max_nm, self.cfg.deadband_deg, self.cfg.field))
         return TorqueSample(tau, g, math.radians(theta_d_deg), source)
 
     def _fallback_params(self) -> np.ndarray | None:

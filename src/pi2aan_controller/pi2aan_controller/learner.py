@@ -24,7 +24,7 @@ import numpy as np
 
 from .config import PI2AANConfig
 from .impedance import kernel_centers, kernels, landscape, segment_centers
-from .pi2 import pi2_update
+from .pi2 import bound_covariance, pi2_cma_update, pi2_update
 
 __all__ = [
     "StrideOutcome",
@@ -192,6 +192,8 @@ class PI2AANLearner(PersistMixin):
         self.psi = kernels(self.seg_centers, self.centers, icfg.mu, icfg.kernel_distance)  # (N, P)
         self.R = icfg.rho * np.eye(self.P)  # reading note 7
         self._rng = np.random.default_rng(self.seed)
+        # (14)'s bounds; with error_bounds = "adaptive" they are the subject's progress, kept across bouts
+        self.beta = (float(icfg.beta_l_deg), float(icfg.beta_u_deg))
         self._reset_state()  # no draw yet: construct + reset() gives the seed's first draw
 
     @staticmethod
@@ -216,6 +218,8 @@ class PI2AANLearner(PersistMixin):
         self.stride_in_epoch = 0  # 0..K-1 exploration, K evaluation
         self.epochs_since_decision = 0
         self.J_history = [float(c.J_init_deg)] * self.M
+        self.covar = (c.sigma * c.sigma) * np.eye(self.P)  # 'cma': restarts with σ²I as σ does
+        self.compliance_epochs = 0
         self.eps_store = np.zeros((self.K, self.N, self.P))
         self.r_store = np.zeros((self.K, self.N))
         self.n_updates = 0
@@ -311,28 +315,56 @@ class PI2AANLearner(PersistMixin):
         return lt * e * e + lg * g * g
 
     def _update(self) -> None:
-        """(10)-(12), then w kept in [0, g_max] (reading note 11)."""
+        """(10)-(12), then w kept in [0, g_max] (reading note 11); with ``exploration = "cma"`` the
+        exploration covariance from the same samples too (PI²-CMA, bounded: pi2.bound_covariance)."""
         c = self._icfg
-        dw = pi2_update(self.w, self.eps_store, self.r_store, self.psi, self.R, c.h, c.weighting)
+        if c.exploration == "cma":
+            dw, covar = pi2_cma_update(self.w, self.eps_store, self.r_store, self.psi, self.R, c.h, c.weighting)
+            self.covar = bound_covariance(covar, self.covar, c.cma_sigma_min, c.cma_sigma_max, c.cma_learning_rate)
+        else:
+            dw = pi2_update(self.w, self.eps_store, self.r_store, self.psi, self.R, c.h, c.weighting)
         self.w = np.clip(self.w + dw, 0.0, c.g_max)
         self.n_updates += 1
         self.updates_since_mode += 1
 
     def _decide(self) -> bool:
-        """The mode rule (14) on the mean of the last M values of J; σ restarts on a change."""
+        """The mode rule (14) on the mean of the last M values of J; σ (and the 'cma' covariance)
+        restarts on a change. With ``error_bounds = "adaptive"`` the bounds tighten as compliance holds
+        (:meth:`_tighten`)."""
         c = self._icfg
+        beta_l, beta_u = self.beta
         Jbar = float(np.mean(self.J_history))
         new = self.mode
-        if self.mode == INTERVENTION and Jbar < c.beta_l_deg:
+        if self.mode == INTERVENTION and Jbar < beta_l:
             new = COMPLIANCE
-        elif self.mode == COMPLIANCE and Jbar > c.beta_u_deg:
+        elif self.mode == COMPLIANCE and Jbar > beta_u:
             new = INTERVENTION
         changed = new != self.mode
         if changed:
             self.mode = new
             self.strides_since_mode = 0
             self.updates_since_mode = 0
+            self.covar = (c.sigma * c.sigma) * np.eye(self.P)
+            self.compliance_epochs = 0
+        elif self.mode == COMPLIANCE and c.error_bounds == "adaptive":
+            self._tighten()
         return changed
+
+    def _tighten(self) -> None:
+        """Adaptive error bounds (docs/pi2aan_extensions.md): after every H evaluation epochs held in
+        compliance, β_l ← max(β_floor, κ·β_l) and β_u ← max(β_floor + (β_u⁰ − β_l⁰), κ·β_u), so the
+        tolerated error shrinks as the subject keeps it low, the gap between the bounds (the
+        hysteresis) never below the configured one, and β_l never below the floor."""
+        c = self._icfg
+        self.compliance_epochs += self.M  # a decision every M epochs
+        if self.compliance_epochs < c.bounds_hold_epochs:
+            return
+        self.compliance_epochs = 0
+        beta_l, beta_u = self.beta
+        gap = float(c.beta_u_deg - c.beta_l_deg)
+        beta_l = max(float(c.bounds_floor_deg), c.bounds_factor * beta_l)
+        beta_u = max(beta_l + gap, c.bounds_factor * beta_u)
+        self.beta = (beta_l, beta_u)
 
     def _ensure_issued(self) -> None:
         if self._pending:
@@ -343,7 +375,10 @@ class PI2AANLearner(PersistMixin):
         if self.stride_in_epoch < self.K:
             self.kind = EXPLORATION
             shape = (self.N, self.P) if self._icfg.noise_per_segment else (1, self.P)
-            eps = self._rng.standard_normal(shape) * self.sigma_now
+            if self._icfg.exploration == "cma":  # ε ~ N(0, Σ): z Lᵀ with Σ = L Lᵀ
+                eps = self._rng.standard_normal(shape) @ np.linalg.cholesky(self.covar).T
+            else:
+                eps = self._rng.standard_normal(shape) * self.sigma_now
             self.eps = np.broadcast_to(eps, (self.N, self.P)).copy()
         else:
             self.kind = EVALUATION
@@ -395,6 +430,9 @@ class PI2AANLearner(PersistMixin):
             "n_updates": self.n_updates,
             "n_strides": self.n_strides,
             "n_skipped": self.n_skipped,
+            "covar": self.covar.tolist(),
+            "beta": list(self.beta),
+            "compliance_epochs": self.compliance_epochs,
         }
 
     def load_state_dict(self, d: dict) -> None:
@@ -420,6 +458,13 @@ class PI2AANLearner(PersistMixin):
         self.n_updates = int(d["n_updates"])
         self.n_strides = int(d["n_strides"])
         self.n_skipped = int(d["n_skipped"])
+        # states saved before the extensions existed: σ²I and the configured bounds
+        c = self._icfg
+        covar = d.get("covar", (c.sigma * c.sigma) * np.eye(self.P))
+        self.covar = np.array(covar, dtype=float).reshape(self.P, self.P)
+        beta = d.get("beta", (c.beta_l_deg, c.beta_u_deg))
+        self.beta = (float(beta[0]), float(beta[1]))
+        self.compliance_epochs = int(d.get("compliance_epochs", 0))
 
     def current(self) -> StrideOutcome:
         """The outcome describing the stride about to run (e.g. after :meth:`load`)."""
