@@ -69,14 +69,16 @@ COMMAND_TIMEOUT_S = 30.0
 POLICY_TIMEOUT_S = 30.0
 
 
-def start_graph(tmp: Path, profile: dict, group: ProcessGroup, policy_timeout_s: float = POLICY_TIMEOUT_S) -> dict:
+def start_graph(tmp: Path, profile: dict, group: ProcessGroup, policy_timeout_s: float = POLICY_TIMEOUT_S,
+                learner: dict | None = None, impedance: dict | None = None) -> dict:
     """Start the six nodes as ./run_session.sh does (lock-step), with a test profile."""
     overlay = params_overlay(tmp / "overlay.yaml", {
         "orthosis_sim": {"lockstep": True, "seed": SEED, "wait_for_plan": True, "min_subscribers": 5,
                          "followers": "session_recorder", "command_timeout_s": COMMAND_TIMEOUT_S},
         "phase_estimator": {"use_sim_time": False},  # as run_session.sh: stamps only, no /clock per sample
-        "impedance_controller": {"use_sim_time": False, "wait_for_policy": True, "policy_timeout_s": policy_timeout_s},
-        "pi2aan_learner": {"use_sim_time": True, "seed": SEED, **LEARNER},
+        "impedance_controller": {"use_sim_time": False, "wait_for_policy": True, "policy_timeout_s": policy_timeout_s,
+                                 **(impedance or {})},
+        "pi2aan_learner": {"use_sim_time": True, "seed": SEED, **(LEARNER if learner is None else learner)},
         "session_recorder": {"use_sim_time": True, "output_dir": str(tmp), "session_name": "bag"},
         "session_manager": {"use_sim_time": True, "profile": "short", "short": profile,
                             "followers": "session_recorder"},
@@ -151,8 +153,13 @@ def test_both_modes_and_zero_torque_when_transparent(session):
 
 
 def test_graph_equals_in_process_closed_loop(session):
+    assert_graph_equals_in_process(session, LEARNER, {})
+
+
+def assert_graph_equals_in_process(session: dict, learner: dict, impedance: dict) -> None:
     cfg = load_closed_loop_config(CONFIG, "short", SEED, overrides={
-        "profile": {**PROFILE, "pt_delays_s": tuple(PROFILE["pt_delays_s"])}, "learner": LEARNER,
+        "profile": {**PROFILE, "pt_delays_s": tuple(PROFILE["pt_delays_s"])}, "learner": learner,
+        "impedance": impedance,
     })
     loop = ClosedLoop(cfg, seed=SEED).run()
     expect_w = [e.value[0] for e in loop.events if e.kind == "landscape"]
@@ -168,6 +175,27 @@ def test_graph_equals_in_process_closed_loop(session):
     assert np.allclose(got_J, expect_J, atol=1e-9, rtol=0)
     # the latched mode topic keeps the last value per publisher; the bag has every change
     assert got_modes == expect_modes
+
+
+#: the paper's future work switched on together (docs/pi2aan_extensions.md): the nodes run them as
+#: the in-process loop does, update for update
+EXTENSIONS_LEARNER = {**LEARNER, "exploration": "cma", "error_bounds": "adaptive", "bounds_hold_epochs": 2,
+                      "bounds_floor_deg": 1.0}
+EXTENSIONS_IMPEDANCE = {"field": "enhance"}
+
+
+def test_extensions_through_the_graph_equal_the_in_process_loop(tmp_path):
+    group = ProcessGroup()
+    try:
+        started = start_graph(tmp_path, PROFILE, group, learner=EXTENSIONS_LEARNER, impedance=EXTENSIONS_IMPEDANCE)
+        rc = started["session_manager"].wait(timeout=900)
+        assert rc == 0, group.output(started["session_manager"])
+    finally:
+        group.stop_all(timeout=15)
+    session = read_bag(tmp_path / "bag")
+    torques = [x.effort[0] for _, x in session["msgs"]["/orthosis/torque_command"] if len(x.effort)]
+    assert min(torques) < 0.0 or max(torques) > 0.0  # the field acted
+    assert_graph_equals_in_process(session, EXTENSIONS_LEARNER, EXTENSIONS_IMPEDANCE)
 
 
 def test_learner_killed_mid_session_impedance_keeps_last_landscape(tmp_path):
