@@ -46,18 +46,31 @@ __all__ = ["SubjectJob", "StudyIncomplete", "StudyRun", "record_subject", "run_s
            "run_subjects", "finish_study", "run_study", "compare_learners",
            "LEARNERS", "main", "compare_main", "add_engine_arguments", "engine_spec"]
 
-#: the learners compared on the same subjects and seeds: (name, learner, learner parameter changes).
-#: The fixed landscapes' g are this project's choices: 0.2 /deg is the stiffest field that keeps the
-#: phase estimate about as sound as walking unassisted (docs/study.md, "The comparison": at 0.3 and
-#: 0.4 /deg twice as many samples are off by more than 5 % of the cycle), 0.1 /deg a soft one.
-LEARNERS: tuple[tuple[str, str, dict], ...] = (
+#: the learners compared on the same subjects and seeds: (name, learner, configuration changes by
+#: section: "learner", "impedance", ...). The fixed landscapes' g are this project's choices: 0.2 /deg
+#: is the stiffest field that keeps the phase estimate about as sound as walking unassisted
+#: (docs/study.md, "The comparison": at 0.3 and 0.4 /deg twice as many samples are off by more than
+#: 5 % of the cycle), 0.1 /deg a soft one.
+LEARNERS: tuple[tuple[str, str, dict[str, dict]], ...] = (
     ("none", "none", {}),
-    ("fixed-stiff", "fixed", {"fixed_g": 0.2}),
-    ("fixed-soft", "fixed", {"fixed_g": 0.1}),
+    ("fixed-stiff", "fixed", {"learner": {"fixed_g": 0.2}}),
+    ("fixed-soft", "fixed", {"learner": {"fixed_g": 0.1}}),
     ("ilc", "ilc", {}),
     ("stride-level", "stride_level", {}),
     ("pi2aan", "pi2aan", {}),
 )
+
+#: PI²-AAN as published against the paper's own future work (Sec. V; docs/pi2aan_extensions.md),
+#: each switched on alone, then the two learner extensions together
+EXTENSIONS: tuple[tuple[str, str, dict[str, dict]], ...] = (
+    ("pi2aan", "pi2aan", {}),
+    ("pi2aan-cma", "pi2aan", {"learner": {"exploration": "cma"}}),
+    ("pi2aan-adaptive-bounds", "pi2aan", {"learner": {"error_bounds": "adaptive"}}),
+    ("pi2aan-cma-adaptive", "pi2aan", {"learner": {"exploration": "cma", "error_bounds": "adaptive"}}),
+    ("pi2aan-enhance", "pi2aan", {"impedance": {"field": "enhance"}}),
+)
+
+LEARNER_SETS = {"paper": LEARNERS, "extensions": EXTENSIONS}
 
 ROOT_CONFIG = Path(__file__).resolve().parents[3] / "config"
 JS_BLOCK = 2000  # joint states per block write: 20 s at 100 Hz
@@ -400,7 +413,7 @@ def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: 
 
 def compare_learners(subjects: int, seed: int, out: str | Path, profile: str = "short", workers: int | None = None,
                      config_dir: str | Path = ROOT_CONFIG, overrides: dict[str, dict] | None = None,
-                     learners: tuple[tuple[str, str, dict], ...] = LEARNERS, figures: bool = True,
+                     learners: tuple[tuple[str, str, dict[str, dict]], ...] = LEARNERS, figures: bool = True,
                      progress: bool = True, engine: Engine | None = None,
                      resume: bool = False) -> list[dict[str, Any]]:
     """Run every learner on the same subjects and seeds; write comparison.md and comparison.csv.
@@ -412,7 +425,8 @@ def compare_learners(subjects: int, seed: int, out: str | Path, profile: str = "
     try:
         for name, learner, changes in learners:
             over = {k: dict(v) for k, v in (overrides or {}).items()}
-            over.setdefault("learner", {}).update(changes)
+            for section, values in changes.items():
+                over.setdefault(section, {}).update(values)
             summary = run_study(learner, subjects, seed, out / name, profile, workers, config_dir, over, figures,
                                 progress, engine=eng, resume=resume)
             rows.append(_comparison_row(name, summary))
@@ -440,6 +454,12 @@ def _comparison_row(name: str, summary: dict[str, Any]) -> dict[str, Any]:
     row: dict[str, Any] = {"learner": name}
     for label in ("BSLN", "PT-1", "PT-2", "PT-3"):
         row[f"rms_{label}_deg"] = sessions.get(label, {}).get("rms_error_deg", float("nan"))
+    tt = summary.get("t_tests_pt_vs_bsln", {})
+    for label in ("PT-1", "PT-2", "PT-3"):  # retention and its significance (Bonferroni, Fig. 7c)
+        t = tt.get(label, {})
+        row[f"{label}_minus_BSLN_deg"] = t.get("mean_diff_deg", float("nan"))
+        p = t.get("p_bonferroni")
+        row[f"{label}_p_bonf"] = float("nan") if p is None else float(p)
     row["mean_abs_tau_T_nm"] = float(np.mean([r["mean_abs_tau_T_nm"] for r in per]))
     row["mean_g2_T"] = float(np.mean([r["mean_g2_T"] for r in per]))
     for label, pct in sorted(summary.get("intervention_on_time_pct", {}).items()):
@@ -526,13 +546,17 @@ def compare_main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--profile", default="short", choices=("short", "paper"))
     ap.add_argument("--config", default=str(ROOT_CONFIG))
+    ap.add_argument("--learners", default="paper", choices=tuple(LEARNER_SETS),
+                    help="'paper': PI2-AAN and the alternatives; 'extensions': PI2-AAN against the paper's "
+                    "future work (docs/pi2aan_extensions.md)")
     ap.add_argument("--out", required=True)
     add_engine_arguments(ap)
     a = ap.parse_args(argv)
 
     def body() -> None:
         with make_engine(engine_spec(a)) as eng:
-            compare_learners(a.subjects, a.seed, a.out, a.profile, a.workers, a.config, engine=eng, resume=a.resume)
+            compare_learners(a.subjects, a.seed, a.out, a.profile, a.workers, a.config,
+                             learners=LEARNER_SETS[a.learners], engine=eng, resume=a.resume)
         print(f"pi2aan-compare: {Path(a.out) / 'comparison.md'}")
 
     return run_command("pi2aan-compare", body)
