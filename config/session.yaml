@@ -36,7 +36,9 @@ session_recorder:
     output_dir: bags            # each session's bag: <output_dir>/<session_name>/
     session_name: ""            # empty = session_<UTC date_time>
     topics: [""]                # [""] or [] = every topic of docs/DESIGN.md
-    split_seconds: 1.0          # a new MCAP file per second of data: a crash loses at most this
+    split_by_bout: true         # one MCAP file per walking bout (BSLN, T-1, ..., PT-3) and the break after it
+    split_seconds: 1800.0       # and a new file after this much data in one file (a bound; bouts are shorter)
+    chunk_seconds: 1.0          # a chunk is written and fsynced per second of data: a SIGKILL loses about this
     queue_depth: 5000           # reliable subscriptions: as SAMPLE_QOS, 12.5 s at 400 Hz
     discovery_period_s: 0.5
     fsync: true

@@ -135,6 +135,11 @@ def _bad_bags(tmp_path: Path) -> dict[str, Path]:
     f = trunc / "good_1.mcap"
     f.write_bytes(f.read_bytes()[:100])
     bags["truncated"] = trunc
+    cut8 = tmp_path / "cut8"
+    shutil.copytree(good, cut8)
+    f = cut8 / "good_1.mcap"
+    f.write_bytes(f.read_bytes()[:8])
+    bags["cut8"] = cut8
     corrupt = tmp_path / "corrupt"
     shutil.copytree(good, corrupt)
     f = corrupt / "good_0.mcap"
@@ -165,19 +170,29 @@ def test_bad_bags_raise_one_bag_error_naming_the_file(tmp_path):
         assert str(bag) in str(info.value), (kind, str(info.value))
 
 
+#: exit status of pi2aan-analyze per bad bag: 1 = a damaged bag (pi2aan-bag-recover's business), 2 = not a
+#: session bag at all (the shared convention: 1 = damaged/incomplete, 2 = bad input)
+_BAD_EXIT = {"truncated": 1, "corrupt": 1, "cut8": 1, "badmeta": 2, "empty": 2, "foreign": 2, "notabag": 2,
+             "file": 2, "missing": 2}
+
+
 def test_analyze_cli_bad_bag_is_one_line_not_a_traceback(tmp_path, capsys):
     from session_analysis.summary import main
 
     bags = _bad_bags(tmp_path)
     for kind, bag in bags.items():  # in-process: the same main() as the console script
-        assert main([str(bag), "--out", str(tmp_path / "out")]) == 2, kind
+        assert main([str(bag), "--out", str(tmp_path / "out")]) == _BAD_EXIT[kind], kind
         err = capsys.readouterr().err
-        assert err.startswith("error: ") and str(bag) in err and err.strip().count("\n") == 0, (kind, err)
-    for kind in ("truncated", "foreign"):  # and as the installed console script
+        assert err.startswith("pi2aan-analyze: ") and str(bag) in err and err.strip().count("\n") == 0, (kind, err)
+    for kind in ("truncated", "cut8", "foreign"):  # and as the installed console script
         out = subprocess.run([executable("pi2aan-analyze"), str(bags[kind]), "--out", str(tmp_path / "out")],
                              capture_output=True, text=True, timeout=120)
-        assert (out.returncode == 2 and "Traceback" not in out.stderr
+        assert (out.returncode == _BAD_EXIT[kind] and "Traceback" not in out.stderr
                 and str(bags[kind]) in out.stderr), (kind, out.stderr)
+    # a file cut to its 8-byte magic (issue 19, row 10): a clear line, not "TypeError: ord()"
+    out = subprocess.run([executable("pi2aan-analyze"), str(bags["cut8"]), "--out", str(tmp_path / "out")],
+                         capture_output=True, text=True, timeout=120)
+    assert "truncated" in out.stderr and "pi2aan-bag-recover" in out.stderr and "TypeError" not in out.stderr
 
 
 # ---- the fast JointState decoder equals rosbags' ------------------------------------------

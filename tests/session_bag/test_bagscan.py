@@ -12,7 +12,7 @@ from synthetic_session import SyntheticSession, write_session
 
 from session_analysis import session_data as analysis
 from session_bag.layout import BagError, typestore
-from session_bag.reader import bag_files, open_bag
+from session_bag.reader import DamagedBagError, bag_files, open_bag
 from session_bag.scan import ScanError, scan
 from session_bag.writer import BagWriter
 
@@ -141,7 +141,8 @@ def test_a_file_without_statistics_is_left_to_the_ordinary_reader(tmp_path):
         analysis.load_session(bag)
 
 
-def test_a_corrupt_chunk_is_named_by_the_ordinary_reader(tmp_path):
+def test_a_corrupt_chunk_is_an_error_naming_the_file_and_the_chunk(tmp_path):
+    """The chunk reader checks each chunk's CRC itself: a damaged chunk is never a silent fallback."""
     bag = tmp_path / "s"
     write_session(bag, SyntheticSession(), split_seconds=1e6)
     (f,) = bag_files(bag)
@@ -149,9 +150,9 @@ def test_a_corrupt_chunk_is_named_by_the_ordinary_reader(tmp_path):
     first_chunk = data.index(b"zstd") + 4 + 8  # the compressed records of the first chunk
     data[first_chunk + 100 : first_chunk + 140] = bytes(40)
     f.write_bytes(bytes(data))
-    with pytest.raises(ScanError):
+    with pytest.raises(BagError, match=rf"{f}: chunk at byte \d+ \(log time [\d.]+ s to [\d.]+ s\)"):
         scan([f], analysis.TOPICS)
-    with pytest.raises(BagError, match=str(bag)):
+    with pytest.raises(DamagedBagError, match=rf"{f}: chunk at byte \d+ \(log time"):
         analysis.load_session(bag)
 
 

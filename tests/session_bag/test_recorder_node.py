@@ -1,4 +1,6 @@
-"""session_recorder as a process: byte-identical record → read back, clean stop, SIGKILL + recover."""
+"""session_recorder as a process: byte-identical record → read back, one file per bout, offered
+QoS from the graph, a rosbag2 record per file, clean stop; SIGKILL mid-stream + recover loses
+at most ~2 s (measured)."""
 
 from __future__ import annotations
 
@@ -56,10 +58,14 @@ def _joint_state_bytes(i: int) -> tuple[bytes, int]:
     return bytes(typestore().serialize_cdr(msg, "sensor_msgs/msg/JointState")), ns
 
 
-def _plan_bytes() -> bytes:
+def _string_bytes(text: str) -> bytes:
     from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
 
-    return bytes(typestore().serialize_cdr(String(data='{"profile": "t", "bouts": []}'), "std_msgs/msg/String"))
+    return bytes(typestore().serialize_cdr(String(data=text), "std_msgs/msg/String"))
+
+
+def _plan_bytes() -> bytes:
+    return _string_bytes('{"profile": "t", "bouts": []}')
 
 
 def _recorder_counts(node, ex):
@@ -95,6 +101,16 @@ def _start_publishers(node, ex):
     return js, plan
 
 
+def _start_state(node):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    return node.create_publisher(
+        String, "/session/state",
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
+    )
+
+
 def _publish_stream(js, ex, n: int, start: int = 0) -> list[tuple[bytes, int]]:
     """Publish n samples paced at 400 Hz (pacing, not waiting: the stream's own rate)."""
     sent = []
@@ -110,10 +126,10 @@ def _publish_stream(js, ex, n: int, start: int = 0) -> list[tuple[bytes, int]]:
     return sent
 
 
-def _start_recorder(procs, tmp_path, name):
+def _start_recorder(procs, tmp_path, name, fsync: bool = False):
     return procs.start(
         "session_recorder", "--ros-args", "-p", f"output_dir:={tmp_path}", "-p", f"session_name:={name}",
-        "-p", "split_seconds:=0.5", "-p", "fsync:=false",
+        "-p", f"fsync:={'true' if fsync else 'false'}",
     )
 
 
@@ -131,7 +147,16 @@ def test_record_read_back_byte_identical_and_clean_stop(procs, tmp_path, ros_nod
     clock = node.create_publisher(Clock, "/clock", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     wait_until(lambda: clock.get_subscription_count() > 0, DDS_TIMEOUT,
                "the recorder to discover /clock and subscribe it", spin=lambda: ex.spin_once(timeout_sec=0.05))
-    sent = _publish_stream(js, ex, 1200)
+    state = _start_state(node)
+    wait_until(lambda: state.get_subscription_count() > 0, DDS_TIMEOUT, "the recorder to subscribe /session/state",
+               spin=lambda: ex.spin_once(timeout_sec=0.05))
+    sent = []
+    for k, bout in enumerate(("BSLN", "waiting", "T-1", "waiting", "T-2")):
+        state.publish(_string_bytes(bout))
+        n_state = k + 1
+        wait_until(lambda n_state=n_state: counts.get("/session/state", 0) >= n_state, DDS_TIMEOUT,
+                   f"the recorder to report /session/state {bout}", spin=lambda: ex.spin_once(timeout_sec=0.05))
+        sent += _publish_stream(js, ex, 240, start=len(sent))
     for i in range(50):
         msg = Clock()
         msg.clock.sec = i
@@ -147,7 +172,7 @@ def test_record_read_back_byte_identical_and_clean_stop(procs, tmp_path, ros_nod
         qos = reader.qos("/session/plan")
         clock_qos = reader.qos("/clock")
         n_clock = reader.message_counts.get("/clock", 0)
-        files = len(list((tmp_path / "s1").glob("*.mcap")))
+        files = sorted((tmp_path / "s1").glob("*.mcap"))
     assert [bytes(g) for g in got] == [d for d, _ in sent]  # none lost, none altered, in order
     # The middleware pads a serialised payload to a multiple of 4 bytes (Fast DDS); the recorder
     # keeps exactly what it delivered: the sent bytes followed by at most 3 zero bytes.
@@ -156,38 +181,71 @@ def test_record_read_back_byte_identical_and_clean_stop(procs, tmp_path, ros_nod
     assert bytes(plans[0][: len(sent_plan)]) == sent_plan
     assert set(bytes(plans[0][len(sent_plan):])) <= {0} and len(plans[0]) - len(sent_plan) < 4
     assert qos and qos[0].durability.name == "TRANSIENT_LOCAL"
-    assert files >= 2  # the recorder rolled files
+    # one file per bout (BSLN, T-1, T-2), each with the break after it
+    assert [f.name for f in files] == ["s1_0.mcap", "s1_1.mcap", "s1_2.mcap"]
     assert n_clock == 50 and clock_qos[0].reliability.name == "RELIABLE"  # the publisher's QoS, recorded as offered
+    # offered QoS as the graph reports the publishers' (rosbag2 does the same): our joint-state
+    # publisher is KEEP_LAST 2000, which the graph reports as history unknown, depth 0
+    from rosbags.rosbag2.metadata import dump_qos_v9
+
+    js_qos = dump_qos_v9(reader_qos := qos_of(tmp_path / "s1", "/orthosis/joint_states"))
+    assert len(reader_qos) == 1 and js_qos[0]["reliability"] == "reliable" and js_qos[0]["depth"] == 0
+    assert js_qos[0]["deadline"] == {"sec": 9223372036, "nsec": 854775807}  # infinite, as RMW_DURATION_INFINITE
+    meta = (tmp_path / "s1" / "metadata.yaml").read_text()
+    assert "2147483647" not in meta and "4294967295" not in meta  # one spelling of "infinite"
+    # every file: a rosbag2 Metadata record, chunk CRCs that check, under mcap's own reader
+    from mcap.reader import make_reader
+
+    for f in files:
+        with open(f, "rb") as fh:
+            r = make_reader(fh, validate_crcs=True)
+            records = {m.name: m.metadata for m in r.iter_metadata()}
+            n = sum(1 for _ in r.iter_messages())
+        assert n > 0 and "ros_distro: jazzy" in records["rosbag2"]["serialized_metadata"], f
+        assert f.name in records["rosbag2"]["serialized_metadata"]
 
 
-def test_sigkilled_recorder_bag_recovers_all_but_last_seconds(procs, tmp_path, ros_node):
+def qos_of(bag, topic):
+    with open_bag(bag) as reader:
+        return reader.qos(topic)
+
+
+def test_sigkilled_recorder_loses_at_most_two_seconds(procs, tmp_path, ros_node):
+    """SIGKILL while the stream runs (fsync on, as in a session): the bag on disk is salvaged up to
+    its last complete chunk, and what is lost is only the last ~2 s of what was sent before the kill."""
     node, ex = ros_node
     js, _ = _start_publishers(node, ex)
-    proc = _start_recorder(procs, tmp_path, "killed")
+    proc = _start_recorder(procs, tmp_path, "killed", fsync=True)
     counts = _recorder_counts(node, ex)
     wait_until(lambda: js.get_subscription_count() > 0, DDS_TIMEOUT, "the recorder to subscribe",
                spin=lambda: ex.spin_once(timeout_sec=0.05))
-    sent = _publish_stream(js, ex, 1600)  # 4 s
-    wait_until(lambda: counts.get("/orthosis/joint_states", 0) >= len(sent), DDS_TIMEOUT,
-               "the recorder to report every joint state", spin=lambda: ex.spin_once(timeout_sec=0.05))
+    sent = _publish_stream(js, ex, 400)
+    # the recorder has the first second: the rest is streamed and the recorder killed mid-stream
+    wait_until(lambda: counts.get("/orthosis/joint_states", 0) >= 400, DDS_TIMEOUT,
+               "the recorder to report the first second", spin=lambda: ex.spin_once(timeout_sec=0.05))
+    sent += _publish_stream(js, ex, 1600, start=len(sent))  # 4 s more
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(DDS_TIMEOUT)
     bag = tmp_path / "killed"
-    with open_bag(bag) as reader:  # readable as it is: every closed file
-        before = reader.message_counts.get("/orthosis/joint_states", 0)
+    files = list(bag.glob("*.mcap"))
+    assert len(files) == 1  # one file (no bouts here), open when the recorder died
     report = recover(bag)
+    assert report.salvaged and report.backups  # the truncated file was rewritten, the original kept
     with open_bag(bag) as reader:
         got = [bytes(d) for _, _, _, d in reader.raw(["/orthosis/joint_states"])]
     sent_bytes = [d for d, _ in sent]
     assert got == sent_bytes[: len(got)]  # a prefix, byte-identical
-    assert len(got) >= before
-    last_ns = sent[-1][1]
     lost = sent[len(got):]
-    print(f"SIGKILL: {len(lost)} of {len(sent)} joint states lost ({len(lost) / RATE_HZ:.2f} s of data); "
+    lost_s = len(lost) / RATE_HZ
+    print(f"SIGKILL mid-stream: {len(lost)} of {len(sent)} joint states lost ({lost_s:.2f} s of data); "
           f"{report.text()}")
-    assert all(ns > last_ns - 2_000_000_000 for _, ns in lost), (
-        f"lost {len(lost)} messages: more than 2 s ({report.text()})"
-    )
+    assert lost_s <= 2.0, f"lost {lost_s:.2f} s of data: more than 2 s ({report.text()})"
+    from mcap.reader import make_reader
+
+    with open(files[0], "rb") as fh:  # the recovered file checks under mcap's reader, with its rosbag2 record
+        r = make_reader(fh, validate_crcs=True)
+        assert sum(1 for _ in r.iter_messages(topics=["/orthosis/joint_states"])) == len(got)
+        assert any(m.name == "rosbag2" for m in r.iter_metadata())
 
 
 def test_recorder_help_exits_zero_without_ros():

@@ -14,7 +14,7 @@ from gait_common.plan import Plan
 from gait_common.topic_layouts import LANDSCAPE_TOPIC, TARGET_TOPIC, MultiArray, decode_landscape, decode_target
 from session_bag.cdr import decode_joint_position, joint_position_offset
 from session_bag.layout import BagError, typestore
-from session_bag.reader import bag_files, open_bag
+from session_bag.reader import DamagedBagError, bag_files, open_bag
 from session_bag.scan import Records, ScanError, scan
 
 TOPICS = (
@@ -43,23 +43,37 @@ class SessionData:
     costs: list[tuple[float, float]]  # (time, J in degrees)
     modes: list[tuple[float, str]]
     dropped: dict[str, int] = field(default_factory=dict)  # malformed messages per topic
+    skipped: list[str] = field(default_factory=list)  # damaged chunks left out (--skip-damaged), one line each
 
 
 def _stamp(header: Any) -> float:
     return header.stamp.sec + header.stamp.nanosec * 1e-9
 
 
-def load_session(path: str | Path) -> SessionData:
+def load_session(path: str | Path, skip_damaged: bool = False) -> SessionData:
     """Read what the analysis needs; a bag that is not a session raises BagError naming it.
 
+    Every file is checked first (session_bag.integrity, the same check as pi2aan-bag-recover's):
+    a damaged one raises DamagedBagError naming the file and the chunk, unless ``skip_damaged``
+    and only whole chunks are damaged; then those chunks are left out and listed in ``skipped``.
     The joint states are read column-wise from the MCAP chunks (:mod:`session_bag.scan`)
     when the bag is indexed as the recorder writes it; otherwise, and for every other topic's
     decoding, message by message with rosbags. Both give the same arrays (tested)."""
     path = Path(path)
-    files = bag_files(path)
+    skip: dict[Path, set[int]] = {}
+    skipped: list[str] = []
     try:
-        found = scan(files, TOPICS)
-    except ScanError:
+        files = bag_files(path)
+    except DamagedBagError as exc:
+        if not (skip_damaged and exc.skippable):
+            raise
+        files, skip, skipped = exc.files, exc.skip_map(), [d.text() for d in exc.damages]
+    try:
+        found = scan(files, TOPICS, skip)
+    except ScanError as exc:
+        if skip:  # rosbags would read the damaged chunks as if they were whole
+            raise BagError(f"{exc}; cannot leave damaged chunks out of a file the chunk reader does not read; "
+                           f"expected a bag pi2aan-bag-recover {path} can repair") from None
         found = None
     if found is not None:
         c = _Collector.checked(path, found.topics, found.message_count)
@@ -69,7 +83,9 @@ def load_session(path: str | Path) -> SessionData:
                 continue
             for k in range(len(rec)):
                 c.add(topic, int(rec.log_time_ns[k]), rec.payload(k))
-        return c.session()
+        out = c.session()
+        out.skipped = skipped
+        return out
     with open_bag(path) as reader:
         c = _Collector.checked(path, reader.topics, reader.message_count)
         for topic, _, stamp_ns, data in reader.raw(TOPICS):

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from session_bag.layout import BagError
+from session_bag.reader import DamagedBagError
 
 from .session_data import load_session
 from .statistics import GroupResult, SessionResult, analyse_session, group_statistics
@@ -99,18 +100,28 @@ def summary_dict(results: Sequence[SessionResult], group: GroupResult) -> dict[s
     })
 
 
-def analyse(bags: Sequence[str | Path], out: str | Path, figures: bool = True) -> dict[str, Any]:
-    """Analyse bags into ``out`` (summary.json, report.md, figures); returns the summary."""
-    return write_results([analyse_session(load_session(b)) for b in bags], out, figures)
+def analyse(bags: Sequence[str | Path], out: str | Path, figures: bool = True,
+            skip_damaged: bool = False) -> dict[str, Any]:
+    """Analyse bags into ``out`` (summary.json, report.md, figures); returns the summary.
+
+    A damaged bag raises DamagedBagError before anything is written; with ``skip_damaged`` its
+    damaged chunks are left out, and summary.json's ``skipped_damaged_chunks`` lists them."""
+    sessions = [load_session(b, skip_damaged=skip_damaged) for b in bags]
+    skipped = [line for s in sessions for line in s.skipped]
+    return write_results([analyse_session(s) for s in sessions], out, figures,
+                         extra={"skipped_damaged_chunks": skipped} if skip_damaged else None)
 
 
-def write_results(results: Sequence[SessionResult], out: str | Path, figures: bool = True) -> dict[str, Any]:
+def write_results(results: Sequence[SessionResult], out: str | Path, figures: bool = True,
+                  extra: dict[str, Any] | None = None) -> dict[str, Any]:
     """Group statistics, summary.json, report.md and the figures of sessions analysed already
-    (the study analyses each subject's bag in the worker that wrote it)."""
+    (the study analyses each subject's bag in the worker that wrote it); ``extra``: more keys of
+    summary.json."""
     out = Path(out)
     results = list(results)
     group = group_statistics(results)
     summary = summary_dict(results, group)
+    summary.update(extra or {})
     out.mkdir(parents=True, exist_ok=True)
     names: list[str] = []
     if figures:
@@ -135,15 +146,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directory of one session")
     ap.add_argument("--out", required=True, metavar="DIR", help="output directory")
     ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ap.add_argument("--skip-damaged", action="store_true",
+                    help="analyse a bag with damaged chunks without them (each skipped chunk is named on stderr "
+                    "and in summary.json); without it a damaged bag is an error (exit 1)")
     args = ap.parse_args(argv)
     try:
-        summary = analyse(args.bags, args.out, figures=not args.no_figures)
+        summary = analyse(args.bags, args.out, figures=not args.no_figures, skip_damaged=args.skip_damaged)
+    except DamagedBagError as exc:
+        print(f"pi2aan-analyze: {exc}", file=sys.stderr)
+        return 1
     except BagError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"pi2aan-analyze: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:
-        print(f"error: {exc.filename or args.out}: {exc.strerror or exc}", file=sys.stderr)
+        print(f"pi2aan-analyze: {exc.filename or args.out}: {exc.strerror or exc}", file=sys.stderr)
         return 2
+    for line in summary.get("skipped_damaged_chunks", []):
+        print(f"pi2aan-analyze: skipped damaged {line}", file=sys.stderr)
     print(f"{len(args.bags)} bag(s) analysed; wrote {Path(args.out) / 'summary.json'}, report.md, "
           f"{', '.join(summary['figures'])}")
     return 0

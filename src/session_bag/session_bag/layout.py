@@ -18,6 +18,8 @@ if TYPE_CHECKING:  # numpy is imported where blocks are written
     pass
 
 METADATA = "metadata.yaml"
+ROS_DISTRO = "jazzy"
+ROSBAG2_RECORD = "rosbag2"  # the name of the MCAP Metadata record rosbag2 reads
 VERSION = 9
 MAGIC = b"\x89MCAP0\r\n"
 # libyaml when PyYAML has it: a long bag lists thousands of files
@@ -37,10 +39,44 @@ def typestore():
 
 
 # ---- QoS ----------------------------------------------------------------------------------
+#: RMW_DURATION_INFINITE as (sec, nsec): how the graph reports an infinite duration
+#: (rclpy: 2**63 - 1 ns) and so how rosbag2 Jazzy writes one; the one spelling in our bags.
+INFINITE = (9223372036, 854775807)
+
+
+def qos_from_graph(profile: Any):
+    """An rclpy QoSProfile (as ``get_publishers_info_by_topic`` reports it) as rosbags' Qos.
+
+    Kept as the graph says, as rosbag2 records offered QoS: history ``unknown`` and depth 0 are
+    what the graph knows of a publisher's history; durations of 2**63 - 1 ns are infinite."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    def t(d: Any) -> Any:
+        ns = int(d.nanoseconds)
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+
+    def enum(cls: Any, value: Any) -> Any:
+        try:
+            return cls(int(value))
+        except ValueError:
+            return cls.UNKNOWN
+
+    return Qos(
+        enum(QosHistory, profile.history),
+        int(profile.depth),
+        enum(QosReliability, profile.reliability),
+        enum(QosDurability, profile.durability),
+        t(profile.deadline),
+        t(profile.lifespan),
+        enum(QosLiveliness, profile.liveliness),
+        t(profile.liveliness_lease_duration),
+        bool(profile.avoid_ros_namespace_conventions),
+    )
+
 def _qos(depth: int, transient_local: bool, best_effort: bool = False):
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
-    inf = QosTime(2147483647, 4294967295)
+    inf = QosTime(*INFINITE)
     return Qos(
         QosHistory.KEEP_LAST,
         depth,
@@ -161,7 +197,15 @@ def metadata_text(topics: list[TopicInfo], files: list[FileInfo], custom: dict[s
             f"      nanoseconds: {max(0, f.end_ns - f.start_ns)}",
             f"    message_count: {f.count}",
         ]
-    out += [f"  custom_data: {json.dumps(custom) if custom else 'null'}", "  ros_distro: jazzy", ""]
+    out += [f"  custom_data: {json.dumps(custom) if custom else 'null'}", f"  ros_distro: {ROS_DISTRO}", ""]
     return "\n".join(out)
+
+
+def rosbag2_record(metadata_yaml: str) -> dict[str, str]:
+    """The ``rosbag2`` Metadata record of an MCAP file, as Jazzy's MCAP storage plugin writes it
+    (``serialized_metadata``: the bag's metadata without its top-level key), plus ``ROS_DISTRO``,
+    the key older readers look for."""
+    lines = metadata_yaml.splitlines()[1:]  # drop "rosbag2_bagfile_information:", dedent the rest
+    return {"serialized_metadata": "\n".join(ln[2:] for ln in lines) + "\n", "ROS_DISTRO": ROS_DISTRO}
 
 

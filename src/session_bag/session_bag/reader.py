@@ -11,7 +11,36 @@ import yaml
 if TYPE_CHECKING:  # numpy is imported where blocks are written
     pass
 
+from .integrity import Damage, check_file
 from .layout import MAGIC, METADATA, YAML_LOADER, BagError, typestore
+
+
+class DamagedBagError(BagError):
+    """A bag with damaged or truncated MCAP files (session_bag.integrity): what pi2aan-bag-recover
+    repairs. ``damages`` lists every damaged part; ``files`` the bag's files."""
+
+    def __init__(self, path: Path, files: list[Path], damages: list[Damage]) -> None:
+        self.path, self.files, self.damages = path, files, damages
+        first = damages[0]
+        more = f" (and {len(damages) - 1} more damaged part(s))" if len(damages) > 1 else ""
+        if first.what.startswith("truncated"):
+            hint = f"expected a closed MCAP file; run: pi2aan-bag-recover {path}"
+        else:
+            hint = f"expected an intact MCAP file; run: pi2aan-bag-recover {path}"
+            if self.skippable:
+                hint += " (or analyse with --skip-damaged)"
+        super().__init__(f"{first.text()}{more}; {hint}")
+
+    @property
+    def skippable(self) -> bool:
+        """Only chunks are damaged: a reader can leave them out and say so."""
+        return all(d.in_chunk for d in self.damages)
+
+    def skip_map(self) -> dict[Path, set[int]]:
+        out: dict[Path, set[int]] = {}
+        for d in self.damages:
+            out.setdefault(d.file, set()).add(d.offset)
+        return out
 
 
 class BagReader:
@@ -94,9 +123,10 @@ class BagReader:
         self.close()
 
 
-def bag_files(path: str | Path) -> list[Path]:
-    """The MCAP files of a bag directory as its metadata.yaml lists them, each checked to exist and to
-    start and end with the MCAP magic; a bad bag raises one BagError naming the file."""
+def bag_files(path: str | Path, check: bool = True) -> list[Path]:
+    """The MCAP files of a bag directory as its metadata.yaml lists them, each checked to exist and
+    (``check``) to be intact (session_bag.integrity: its CRCs, or else every chunk); a bad bag raises
+    one BagError naming the file, a damaged one a :class:`DamagedBagError`."""
     path = Path(path)
     if not path.exists():
         raise BagError(f"{path}: no such bag")
@@ -114,17 +144,18 @@ def bag_files(path: str | Path) -> list[Path]:
         raise BagError(f"{meta}: not rosbag2 metadata (no 'rosbag2_bagfile_information')")
     files = data["rosbag2_bagfile_information"].get("relative_file_paths") or []
     paths = [path / str(rel) for rel in (files if isinstance(files, list) else [])]
+    damages: list[Damage] = []
     for fp in paths:
         if not fp.is_file():
-            raise BagError(f"{fp}: listed in metadata.yaml but missing")
-        with open(fp, "rb") as fh:
-            head = fh.read(len(MAGIC))
-            fh.seek(max(0, fp.stat().st_size - len(MAGIC)))
-            tail = fh.read(len(MAGIC))
-        if head != MAGIC:
-            raise BagError(f"{fp}: not an MCAP file (bad magic)")
-        if tail != MAGIC:
-            raise BagError(f"{fp}: truncated MCAP file; if the recorder was killed, run: pi2aan-bag-recover {path}")
+            raise DamagedBagError(path, paths, [Damage(fp, "listed in metadata.yaml but missing", 0)])
+        if check:
+            damages += check_file(fp).damages
+        else:
+            with open(fp, "rb") as fh:
+                if fh.read(len(MAGIC)) != MAGIC:
+                    damages.append(Damage(fp, "not an MCAP file (it does not start with the MCAP magic)", 0))
+    if damages:
+        raise DamagedBagError(path, paths, damages)
     return paths
 
 

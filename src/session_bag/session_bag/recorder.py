@@ -1,8 +1,8 @@
 """What the session recorder records, and where: the topic contract of DESIGN.md, no rclpy.
 
-The node (:mod:`session_bag.recorder_node`) subscribes each of these topics as raw CDR with
-the QoS its publisher offers (reliable; transient-local for the latched ones) and hands the bytes
-to :class:`session_bag.writer.BagWriter`.
+The node (:mod:`session_bag.recorder_node`) subscribes each of these topics as raw CDR
+(reliable; transient-local for the latched ones), records the QoS its publishers offer as the
+graph reports it, and hands the bytes to :class:`session_bag.writer.BagWriter`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,12 @@ from typing import Any
 
 from gait_common.config import Config, ConfigError, load_params_file, param
 
-__all__ = ["CONTRACT", "RecorderConfig", "TopicSpec", "bag_path", "load_recorder_params", "topic_specs"]
+#: the topic whose value starts a new MCAP file (split_by_bout), and its values that are no bout
+BOUT_TOPIC = "/session/state"
+NOT_BOUTS = ("", "waiting", "done")
+
+__all__ = ["BOUT_TOPIC", "CONTRACT", "NOT_BOUTS", "RecorderConfig", "TopicSpec", "bag_path", "load_recorder_params",
+           "topic_specs"]
 
 
 @dataclass(frozen=True)
@@ -65,8 +70,16 @@ class RecorderConfig(Config):
     node_name = "session_recorder"
     output_dir: str = param("bags", doc="directory under which each session's bag is written")
     session_name: str = param("", doc="bag directory name under output_dir; empty = session_<UTC date_time>")
+    split_by_bout: bool = param(
+        True, doc="a new MCAP file at each walking bout /session/state names (any value but 'waiting' and 'done')"
+    )
     split_seconds: float = param(
-        1.0, lo=0.05, hi=60.0, doc="roll to a new MCAP file after this much data: a crash loses at most this", unit="s"
+        1800.0, lo=1.0, hi=86400.0, doc="a new MCAP file also after this much data in one file (a bound)", unit="s"
+    )
+    chunk_seconds: float = param(
+        1.0, lo=0.05, hi=2.0,
+        doc="close, write and fsync a chunk after this much data (and wall time): a SIGKILL loses about this",
+        unit="s",
     )
     queue_depth: int = param(
         5000, lo=10, hi=100000, doc="subscription depth (reliable): 12.5 s at 400 Hz, as the publishers keep"
@@ -74,7 +87,7 @@ class RecorderConfig(Config):
     discovery_period_s: float = param(
         0.5, lo=0.05, hi=10.0, doc="how often to look for configured topics not in the contract", unit="s"
     )
-    fsync: bool = param(True, doc="fsync each closed MCAP file and metadata.yaml (power-loss safety)")
+    fsync: bool = param(True, doc="fsync each chunk, each closed MCAP file and metadata.yaml (power-loss safety)")
 
     def check(self) -> None:
         if not self.output_dir.strip():

@@ -1,10 +1,11 @@
 """``session_recorder``: record the session's topics as raw CDR into a crash-safe MCAP bag.
 
 Thin wrapper: subscriptions with ``raw=True`` (bytes are never re-serialised), the receive time
-on the node clock (sim time in lock-step) as the bag timestamp, and
-:class:`session_bag.writer.BagWriter` for the files. SIGINT/SIGTERM close the bag cleanly; a
-SIGKILL loses at most the open file (``split_seconds`` of data) — ``pi2aan-bag-recover`` salvages
-its complete chunks.
+on the node clock (sim time in lock-step) as the bag timestamp, the publishers' offered QoS from
+the graph, and :class:`session_bag.writer.BagWriter` for the files: one per walking bout, chunks
+of one second written and fsynced as they close. SIGINT/SIGTERM close the bag cleanly; a SIGKILL
+loses about the open chunk (``chunk_seconds`` of data) — ``pi2aan-bag-recover`` keeps every
+complete chunk of the open file.
 """
 
 from __future__ import annotations
@@ -25,20 +26,22 @@ from gait_common.config import ConfigError
 from gait_common.lockstep import ProgressReporter
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 
-from .layout import BagError, latched_qos, volatile_qos
-from .recorder import RecorderConfig, TopicSpec, bag_path, topic_specs
+from .layout import BagError, latched_qos, qos_from_graph, volatile_qos
+from .recorder import BOUT_TOPIC, NOT_BOUTS, RecorderConfig, TopicSpec, bag_path, topic_specs
 from .writer import BagWriter
 
 USAGE = """usage: session_recorder [--help] [--ros-args --params-file config/session.yaml -p name:=value ...]
 
 Records the topics of docs/DESIGN.md (or the parameter 'topics') as raw CDR into a rosbag2 bag
-(metadata.yaml version 9 + MCAP, zstd per chunk) at <output_dir>/<session_name>/, rolling to a new
-MCAP file every split_seconds of data so that a killed recorder loses at most that much
-(then run: pi2aan-bag-recover BAG). Stop it with Ctrl-C or SIGTERM.
+(metadata.yaml version 9 + MCAP, zstd per chunk) at <output_dir>/<session_name>/: one MCAP file
+per walking bout (/session/state), chunks of chunk_seconds written and fsynced as they close, so
+that a killed recorder loses about that much (then run: pi2aan-bag-recover BAG).
+Stop it with Ctrl-C or SIGTERM.
 
 parameters (section session_recorder:):
   output_dir (str, 'bags'), session_name (str, '' = session_<UTC date_time>),
-  topics (string array, empty = the contract's), split_seconds (float, 1.0, in [0.05, 60]),
+  topics (string array, empty = the contract's), split_by_bout (bool, true),
+  split_seconds (float, 1800, in [1, 86400]), chunk_seconds (float, 1.0, in [0.05, 2]),
   queue_depth (int, 5000), discovery_period_s (float, 0.5), fsync (bool, true), use_sim_time
 """
 
@@ -54,33 +57,6 @@ def _msg_class(msgtype: str) -> Any:
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
-def _rosbags_qos(profile: Any) -> Any:
-    """An rclpy QoSProfile as rosbags' Qos (for the offered QoS recorded in the bag)."""
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-
-    def t(d: Any) -> Any:
-        ns = int(d.nanoseconds)
-        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
-
-    def enum(cls: Any, value: Any) -> Any:
-        try:
-            return cls(int(value))
-        except ValueError:
-            return cls.UNKNOWN
-
-    return Qos(
-        enum(QosHistory, profile.history),
-        int(profile.depth),
-        enum(QosReliability, profile.reliability),
-        enum(QosDurability, profile.durability),
-        t(profile.deadline),
-        t(profile.lifespan),
-        enum(QosLiveliness, profile.liveliness),
-        t(profile.liveliness_lease_duration),
-        bool(profile.avoid_ros_namespace_conventions),
-    )
-
-
 class SessionRecorder(Node):
     def __init__(self) -> None:
         super().__init__("session_recorder")
@@ -93,8 +69,8 @@ class SessionRecorder(Node):
         self.path = bag_path(self.cfg)
         try:
             self.writer = BagWriter(
-                self.path, split_seconds=self.cfg.split_seconds, fsync=self.cfg.fsync, background_close=True,
-                chunk_bytes=64 * 1024,  # a chunk reaches the file every ~0.25 s at 400 Hz: a SIGKILL loses less
+                self.path, split_seconds=self.cfg.split_seconds, chunk_seconds=self.cfg.chunk_seconds,
+                fsync=self.cfg.fsync, background_close=True,
             )
         except BagError as exc:
             raise ConfigError(f"parameters 'output_dir'/'session_name': {exc}") from None
@@ -106,18 +82,19 @@ class SessionRecorder(Node):
         self.create_timer(0.2, lambda: self._progress.flush(self._progress.count == 0 and self._ready()),
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._subs: dict[str, Any] = {}
+        self._offered: dict[str, int] = {}  # topic -> publishers whose QoS is recorded
+        self._bout = ""  # the walking bout of the open file (split_by_bout)
         self._pending: list[TopicSpec] = []
         for spec in self.specs:
             if spec.msgtype and not spec.match_publisher:
                 self._subscribe(spec, None)
             else:
                 self._pending.append(spec)
-        self._last_first_ns: int | None = None
+        self._chunks_seen = -1
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(self.cfg.split_seconds, self._wall_roll)
+        self.create_timer(self.cfg.chunk_seconds, self._wall_flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(1.0, self._diagnostics)
-        if self._pending:
-            self.create_timer(self.cfg.discovery_period_s, self._discover)
+        self.create_timer(self.cfg.discovery_period_s, self._discover)
         self.get_logger().info(f"recording {len(self.specs)} topic(s) to {self.path}")
 
     # -- subscriptions
@@ -126,7 +103,8 @@ class SessionRecorder(Node):
         if offered:
             reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
             latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
-            bag_qos = [_rosbags_qos(p) for p in offered[:1]]
+            bag_qos = [qos_from_graph(p) for p in offered]
+            self._offered[spec.topic] = len(offered)
         else:
             reliable, latched = not spec.best_effort, spec.latched
             bag_qos = [latched_qos() if latched else volatile_qos(best_effort=spec.best_effort)]
@@ -167,7 +145,22 @@ class SessionRecorder(Node):
             return True
         return False
 
+    def _record_offered_qos(self, topic: str) -> None:
+        """Record the QoS the topic's publishers offer, as the graph reports them (rosbag2 does the
+        same), once they are known and again when more publishers appear."""
+        try:
+            pubs = self.get_publishers_info_by_topic(topic)
+        except Exception:  # the graph is not available (shutting down)
+            return
+        if pubs and len(pubs) > self._offered.get(topic, 0):
+            self._offered[topic] = len(pubs)
+            self.writer.set_qos(topic, [qos_from_graph(p.qos_profile) for p in pubs])
+
     def _on_message(self, topic: str, msgtype: str, data: bytes) -> None:
+        if topic not in self._offered:
+            self._record_offered_qos(topic)  # before the topic's first message reaches a file
+        if topic == BOUT_TOPIC and self.cfg.split_by_bout:
+            self._maybe_roll(data)
         try:
             self.writer.write(topic, msgtype, self.get_clock().now().nanoseconds, data)
             self.counts[topic] += 1
@@ -180,7 +173,27 @@ class SessionRecorder(Node):
             if self.write_errors == 1 or self.write_errors % 1000 == 0:
                 self.get_logger().error(f"{self.path}: cannot write a message of {topic}: {exc}")
 
+    def _maybe_roll(self, data: bytes) -> None:
+        """A new file when /session/state names a new walking bout (std_msgs/String CDR:
+        4-byte encapsulation header, uint32 length with the NUL, the text)."""
+        try:
+            (n,) = struct.unpack_from("<I", data, 4)
+            state = bytes(data[8 : 8 + n]).rstrip(b"\0").decode()
+        except (struct.error, UnicodeDecodeError):
+            return
+        if state in NOT_BOUTS or state == self._bout:
+            return
+        if self._bout:  # the first bout's file keeps what came before it
+            try:
+                self.writer.roll()
+            except (BagError, OSError) as exc:
+                self.write_errors += 1
+                self.get_logger().error(f"{self.path}: cannot close an MCAP file: {exc}")
+        self._bout = state
+
     def _discover(self) -> None:
+        for topic in self._subs:
+            self._record_offered_qos(topic)
         if not self._pending:
             return
         types = dict(self.get_topic_names_and_types())
@@ -201,17 +214,17 @@ class SessionRecorder(Node):
         self._pending = still
 
     # -- files
-    def _wall_roll(self) -> None:
-        """Close a file that stayed open a whole period (data time standing still)."""
-        first = self.writer.open_file_first_ns
-        if first is not None and first == self._last_first_ns:
-            try:
-                self.writer.roll()
-            except (BagError, OSError) as exc:
-                self.write_errors += 1
-                self.get_logger().error(f"{self.path}: cannot close an MCAP file: {exc}")
-            first = None
-        self._last_first_ns = first
+    def _wall_flush(self) -> None:
+        """Write the open chunk out if none was written for a whole period (data time standing
+        still, or data slower than chunk_seconds per chunk)."""
+        try:
+            n = self.writer.chunks_written
+            if n == self._chunks_seen:
+                self.writer.flush()
+            self._chunks_seen = self.writer.chunks_written
+        except (BagError, OSError) as exc:
+            self.write_errors += 1
+            self.get_logger().error(f"{self.path}: cannot write a chunk: {exc}")
 
     def _diagnostics(self) -> None:
         level = 2 if self.write_errors else 0  # DiagnosticStatus ERROR / OK (ints: diagnostic_status packs them)

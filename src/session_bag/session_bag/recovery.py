@@ -1,21 +1,44 @@
-"""pi2aan-bag-recover: make a killed recorder's bag whole again."""
+"""pi2aan-bag-recover: make a killed recorder's bag, or a bag with damaged chunks, whole again.
+
+It decides what is damaged with the analysis's own check (:func:`session_bag.integrity.check_file`),
+so the two agree: a file that check passes is left as it is; any other is rewritten from every
+chunk whose CRC and records check (the original is kept next to it as ``<file>.orig``), or, with
+nothing intact in it, moved aside as ``<file>.orig``; a rewritten file must then pass the same
+check. ``metadata.yaml`` is rebuilt from the files on disk (the old one kept as
+``metadata.yaml.orig`` if it changes). A bag with nothing intact in any file is left untouched,
+and the command says it cannot repair it (exit 1).
+"""
 
 from __future__ import annotations
 
 import argparse
 import os
 import re
+import struct
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import yaml
 
-if TYPE_CHECKING:  # numpy is imported where blocks are written
-    pass
+from .integrity import ChunkRef, Damage, FileCheck, _chunk_at, _footer, check_file, chunk_records, summary_chunks
+from .layout import (
+    MAGIC,
+    METADATA,
+    ROSBAG2_RECORD,
+    YAML_LOADER,
+    BagError,
+    FileInfo,
+    TopicInfo,
+    atomic_write,
+    metadata_text,
+    rosbag2_record,
+)
 
-from .layout import MAGIC, METADATA, BagError, FileInfo, TopicInfo, atomic_write, metadata_text
+_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_DATA_END = 0x03, 0x04, 0x05, 0x06, 0x0F
+CHUNK_NS = 1_000_000_000  # chunks of about a second in a rewritten file, as the recorder writes them
 
 
 @dataclass
@@ -24,17 +47,29 @@ class RecoverReport:
 
     path: Path
     files: list[str] = field(default_factory=list)
-    salvaged: dict[str, int] = field(default_factory=dict)  # file -> messages kept of a truncated file
-    dropped: list[str] = field(default_factory=list)  # files with nothing readable (removed)
+    salvaged: dict[str, int] = field(default_factory=dict)  # file -> messages kept of a rewritten file
+    dropped: list[str] = field(default_factory=list)  # files with nothing intact (moved aside)
+    damaged: list[str] = field(default_factory=list)  # one line per damaged part left out
+    backups: list[str] = field(default_factory=list)  # the originals of what was rewritten or moved
     message_count: int = 0
     duration_s: float = 0.0
 
+    @property
+    def intact(self) -> bool:
+        return not (self.salvaged or self.dropped)
+
     def text(self) -> str:
-        lines = [f"{self.path}: {len(self.files)} file(s), {self.message_count} messages, {self.duration_s:.3f} s"]
+        state = "intact, nothing to repair" if self.intact else "repaired"
+        lines = [f"{self.path}: {state}: {len(self.files)} file(s), {self.message_count} messages, "
+                 f"{self.duration_s:.3f} s"]
         for name, n in self.salvaged.items():
-            lines.append(f"  {name}: truncated, {n} messages salvaged from its complete chunks")
+            lines.append(f"  {name}: rewritten from its intact chunks, {n} messages kept")
         for name in self.dropped:
-            lines.append(f"  {name}: nothing readable, removed")
+            lines.append(f"  {name}: nothing intact, moved aside")
+        for line in self.damaged:
+            lines.append(f"  left out: {line}")
+        for name in self.backups:
+            lines.append(f"  backup: {name}")
         return "\n".join(lines)
 
 
@@ -43,67 +78,181 @@ def _file_index(name: str) -> tuple[int, str]:
     return (int(m.group(1)) if m else 1 << 30, name)
 
 
-def _is_complete(path: Path) -> bool:
-    size = path.stat().st_size
-    if size < 2 * len(MAGIC):
-        return False
-    with open(path, "rb") as fh:
-        head = fh.read(len(MAGIC))
-        fh.seek(-len(MAGIC), os.SEEK_END)
-        tail = fh.read(len(MAGIC))
-    if head != MAGIC or tail != MAGIC:
-        return False
+# ---- reading what is intact ------------------------------------------------------------------
+@dataclass
+class _Salvage:
+    schemas: dict[int, tuple[str, str, bytes]] = field(default_factory=dict)  # id -> name, encoding, data
+    channels: dict[int, tuple[str, str, int, dict[str, str]]] = field(default_factory=dict)
+    messages: list[tuple[int, int, int, int, bytes]] = field(default_factory=list)  # cid, seq, log, pub, data
+    damaged: list[Damage] = field(default_factory=list)
+    tail_at: int | None = None  # where a truncated file's unreadable tail starts
+
+
+def _string(data: bytes, pos: int) -> tuple[str, int]:
+    (n,) = struct.unpack_from("<I", data, pos)
+    return data[pos + 4 : pos + 4 + n].decode(), pos + 4 + n
+
+
+def _record(out: _Salvage, op: int, data: bytes, body: int, end: int) -> None:
+    """Parse one schema, channel or message record body (ValueError/struct.error if it does not)."""
+    if op == _OP_SCHEMA:
+        (sid,) = struct.unpack_from("<H", data, body)
+        name, q = _string(data, body + 2)
+        enc, q = _string(data, q)
+        (n,) = struct.unpack_from("<I", data, q)
+        if q + 4 + n > end:
+            raise ValueError("schema runs past its record")
+        out.schemas.setdefault(sid, (name, enc, bytes(data[q + 4 : q + 4 + n])))
+    elif op == _OP_CHANNEL:
+        cid, sid = struct.unpack_from("<HH", data, body)
+        topic, q = _string(data, body + 4)
+        enc, q = _string(data, q)
+        (n,) = struct.unpack_from("<I", data, q)
+        meta: dict[str, str] = {}
+        q += 4
+        stop = q + n
+        while q < stop:
+            k, q = _string(data, q)
+            v, q = _string(data, q)
+            meta[k] = v
+        if q != stop or stop > end:
+            raise ValueError("channel metadata does not parse")
+        out.channels.setdefault(cid, (topic, enc, sid, meta))
+    elif op == _OP_MESSAGE:
+        cid, seq, log, pub = struct.unpack_from("<HIQQ", data, body)
+        out.messages.append((cid, seq, log, pub, bytes(data[body + 22 : end])))
+
+
+def _salvage(path: Path, data: bytes) -> _Salvage:
+    """Every schema, channel and message of the file's intact chunks (and top-level records)."""
+    out = _Salvage()
+    foot = _footer(data)
+    index: list[ChunkRef] = []
+    if foot is not None and foot[1]:
+        index = summary_chunks(data, foot[1], foot[0])
+        # the summary's schemas and channels first: copies that do not depend on any chunk
+        pos = foot[1]
+        while pos + 9 <= foot[0]:
+            op, length = struct.unpack_from("<BQ", data, pos)
+            if pos + 9 + length > foot[0]:
+                break
+            if op in (_OP_SCHEMA, _OP_CHANNEL):
+                try:
+                    _record(out, op, data, pos + 9, pos + 9 + length)
+                except (ValueError, struct.error, UnicodeDecodeError):
+                    pass
+            pos += 9 + length
+    end = len(data)
+    pos = len(MAGIC) if data[: len(MAGIC)] == MAGIC else len(data)
+    while pos + 9 <= end:
+        op, length = struct.unpack_from("<BQ", data, pos)
+        if pos + 9 + length > end or op == 0 or op > 0x0F:
+            later = [c.offset for c in index if c.offset > pos]
+            if not later:
+                out.tail_at = pos
+                break
+            pos = min(later)  # resynchronise at the next chunk the summary knows
+            continue
+        body, stop = pos + 9, pos + 9 + length
+        if op == _OP_CHUNK:
+            ix = next((c for c in index if c.offset == pos), None)
+            try:
+                ref = _chunk_at(data, pos, end)
+                raw = chunk_records(data, ref)
+                q = 0
+                while q < len(raw):
+                    rop, rlen = struct.unpack_from("<BQ", raw, q)
+                    _record(out, rop, raw, q + 9, q + 9 + rlen)
+                    q += 9 + rlen
+            except Exception as exc:  # anything wrong with it: the whole chunk is left out
+                start = ix.start_ns if ix else None
+                stop_ns = ix.end_ns if ix else None
+                if ix is None:
+                    try:
+                        start, stop_ns = struct.unpack_from("<QQ", data, body)
+                    except struct.error:
+                        pass
+                what = str(exc) if isinstance(exc, ValueError) else f"does not read ({type(exc).__name__})"
+                out.damaged.append(Damage(path, what, pos, start, stop_ns, True))
+        elif op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE):
+            try:
+                _record(out, op, data, body, stop)
+            except (ValueError, struct.error, UnicodeDecodeError):
+                out.damaged.append(Damage(path, f"a record at byte {pos} does not parse", pos))
+        elif op == _OP_DATA_END:
+            break
+        pos = stop
+    return out
+
+
+# ---- writing it back --------------------------------------------------------------------------
+def _topics_of(s: _Salvage, counts: dict[int, int]) -> dict[str, TopicInfo]:
+    topics: dict[str, TopicInfo] = {}
+    for cid, (topic, _, sid, meta) in s.channels.items():
+        if not counts.get(cid):
+            continue
+        name, _, msgdef = s.schemas.get(sid, ("", "", b""))
+        t = topics.get(topic)
+        if t is None:
+            topics[topic] = TopicInfo(topic, name, msgdef.decode(errors="replace"), meta.get("topic_type_hash", ""),
+                                      _qos(meta), counts[cid])
+        else:
+            t.count += counts[cid]
+    return topics
+
+
+def _qos(meta: dict[str, str]) -> list[dict[str, Any]]:
     try:
-        from mcap.reader import make_reader
-
-        with open(path, "rb") as fh:
-            return make_reader(fh).get_summary() is not None
-    except Exception:
-        return False
+        q = yaml.safe_load(meta.get("offered_qos_profiles", "")) or []
+    except yaml.YAMLError:
+        q = []
+    return q if isinstance(q, list) else []
 
 
-def _salvage(path: Path) -> int:
-    """Rewrite a truncated MCAP file from its readable records; return the messages kept."""
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
+def _rewrite(path: Path, s: _Salvage, tmp: Path) -> int:
+    """Write the salvaged messages as a complete MCAP file at ``tmp``; return the messages kept."""
     from mcap.writer import CompressionType, Writer
 
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    messages: list[Message] = []
-    with open(path, "rb") as fh:
-        reader = StreamReader(fh, emit_chunks=False, record_size_limit=1 << 30)
-        try:
-            for rec in reader.records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = rec
-                elif isinstance(rec, Message):
-                    messages.append(rec)
-        except Exception:  # the truncated (or garbled) end: keep what came before it
-            pass
-    messages = [m for m in messages if m.channel_id in channels]
-    if not messages:
+    kept = [m for m in s.messages if m[0] in s.channels]
+    counts: dict[int, int] = {}
+    for m in kept:
+        counts[m[0]] = counts.get(m[0], 0) + 1
+    if not kept:
         return 0
-    tmp = path.with_name(path.name + ".recovering")
-    with open(tmp, "wb") as out:
-        w = Writer(out, compression=CompressionType.ZSTD)
-        w.start(profile="ros2", library="pi2aan training_session (recovered)")
+    with open(tmp, "wb") as fh:
+        w = Writer(fh, chunk_size=4 * 1024 * 1024, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        w.start(profile="ros2", library="pi2aan training_session (pi2aan-bag-recover)")
         sid_map: dict[int, int] = {}
         cid_map: dict[int, int] = {}
-        for cid, ch in channels.items():
-            sc = schemas.get(ch.schema_id)
-            if sc is not None and ch.schema_id not in sid_map:
-                sid_map[ch.schema_id] = w.register_schema(sc.name, sc.encoding, sc.data)
-            cid_map[cid] = w.register_channel(ch.topic, ch.message_encoding, sid_map.get(ch.schema_id, 0), ch.metadata)
-        for m in messages:
-            w.add_message(cid_map[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+        for cid in sorted(counts):
+            topic, enc, sid, meta = s.channels[cid]
+            if sid in s.schemas and sid not in sid_map:
+                name, senc, sdata = s.schemas[sid]
+                sid_map[sid] = w.register_schema(name, senc, sdata)
+            cid_map[cid] = w.register_channel(topic, enc, sid_map.get(sid, 0), meta)
+        chunk_start: int | None = None
+        for cid, seq, log, pub, payload in kept:
+            if chunk_start is not None and log - chunk_start >= CHUNK_NS:
+                w.flush()
+                chunk_start = None
+            chunk_start = log if chunk_start is None else chunk_start
+            w.add_message(cid_map[cid], log, payload, pub, seq)
+        w.flush()
+        info = FileInfo(path.name, min(m[2] for m in kept), max(m[2] for m in kept), len(kept))
+        w.add_metadata(ROSBAG2_RECORD, rosbag2_record(metadata_text(list(_topics_of(s, counts).values()), [info], {})))
         w.finish()
-        out.flush()
-        os.fsync(out.fileno())
-    os.replace(tmp, path)
-    return len(messages)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return len(kept)
+
+
+def _backup_name(path: Path) -> Path:
+    b = path.with_name(path.name + ".orig")
+    k = 1
+    while b.exists():
+        b = path.with_name(f"{path.name}.orig.{k}")
+        k += 1
+    return b
 
 
 def _scan(path: Path) -> tuple[dict[str, dict[str, Any]], FileInfo]:
@@ -113,48 +262,70 @@ def _scan(path: Path) -> tuple[dict[str, dict[str, Any]], FileInfo]:
     with open(path, "rb") as fh:
         summary = make_reader(fh).get_summary()
     if summary is None or summary.statistics is None:
-        raise BagError(f"{path}: MCAP file has no summary")
+        raise BagError(f"{path}: MCAP file has no summary; expected one pi2aan-bag-recover can read")
     topics: dict[str, dict[str, Any]] = {}
     for cid, ch in summary.channels.items():
         sc = summary.schemas.get(ch.schema_id)
-        qos_text = ch.metadata.get("offered_qos_profiles", "")
-        try:
-            qos = yaml.safe_load(qos_text) if qos_text else []
-        except yaml.YAMLError:
-            qos = []
-        topics[ch.topic] = {
-            "type": sc.name if sc is not None else "",
-            "msgdef": sc.data.decode() if sc is not None else "",
-            "qos": qos if isinstance(qos, list) else [],
-            "hash": ch.metadata.get("topic_type_hash", ""),
-            "count": summary.statistics.channel_message_counts.get(cid, 0),
-        }
+        n = summary.statistics.channel_message_counts.get(cid, 0)
+        d = topics.setdefault(ch.topic, {"type": sc.name if sc is not None else "",
+                                         "msgdef": sc.data.decode(errors="replace") if sc is not None else "",
+                                         "qos": _qos(ch.metadata), "hash": ch.metadata.get("topic_type_hash", ""),
+                                         "count": 0})
+        d["count"] += n
     st = summary.statistics
     return topics, FileInfo(path.name, st.message_start_time, st.message_end_time, st.message_count)
 
 
 def recover(path: str | Path) -> RecoverReport:
-    """Make a killed bag whole: salvage truncated MCAP files, rebuild metadata.yaml from disk."""
+    """Make a bag whole: rewrite damaged or truncated MCAP files from their intact chunks, rebuild
+    metadata.yaml from the files on disk. Raises BagError, changing nothing, if it cannot."""
     path = Path(path)
     if not path.is_dir():
-        raise BagError(f"{path}: not a bag directory")
+        raise BagError(f"{path}: not a bag directory; expected a rosbag2 bag (metadata.yaml + .mcap files)")
     names = sorted((p.name for p in path.glob("*.mcap")), key=_file_index)
     if not names:
-        raise BagError(f"{path}: no .mcap files to recover")
+        raise BagError(f"{path}: no .mcap files to recover; expected a rosbag2 bag on MCAP")
     for stale in path.glob("*.recovering"):
         stale.unlink()
     report = RecoverReport(path)
+    plan: list[tuple[str, FileCheck, _Salvage | None]] = []
+    for name in names:
+        fp = path / name
+        chk = check_file(fp)
+        plan.append((name, chk, None if chk.ok else _salvage(fp, fp.read_bytes())))
+    if all(s is not None and not any(m[0] in s.channels for m in s.messages) for _, _, s in plan):
+        lines = "; ".join(d.text() for _, c, _ in plan for d in c.damages[:1])
+        raise BagError(f"{path}: cannot repair: no file has an intact chunk ({lines}); expected at least one "
+                       "readable chunk")
+    for name, _, s in plan:
+        if s is None:
+            continue
+        fp = path / name
+        tmp = fp.with_name(fp.name + ".recovering")
+        kept = _rewrite(fp, s, tmp)
+        report.damaged += [d.text() for d in s.damaged]
+        if s.tail_at is not None:
+            report.damaged.append(f"{fp}: the incomplete end from byte {s.tail_at} on (an unfinished chunk)")
+        backup = _backup_name(fp)
+        if kept == 0:
+            tmp.unlink(missing_ok=True)
+            os.replace(fp, backup)
+            report.dropped.append(name)
+        else:
+            again = check_file(tmp)
+            if not again.ok:  # never expected: say so rather than replace a file with a bad one
+                tmp.unlink()
+                raise BagError(f"{fp}: cannot repair: the rewritten file does not check ({again.damages[0].what})")
+            os.replace(fp, backup)
+            os.replace(tmp, fp)
+            report.salvaged[name] = kept
+        report.backups.append(backup.name)
     topics: dict[str, TopicInfo] = {}
     files: list[FileInfo] = []
     for name in names:
         fp = path / name
-        if not _is_complete(fp):
-            kept = _salvage(fp)
-            if kept == 0:
-                fp.unlink()
-                report.dropped.append(name)
-                continue
-            report.salvaged[name] = kept
+        if name in report.dropped:
+            continue
         ftopics, info = _scan(fp)
         files.append(info)
         for topic, d in ftopics.items():
@@ -163,13 +334,24 @@ def recover(path: str | Path) -> RecoverReport:
                 topics[topic] = TopicInfo(topic, d["type"], d["msgdef"], d["hash"], d["qos"], d["count"])
             else:
                 t.count += d["count"]
-    old_custom: dict[str, str] = {}
+                t.qos = d["qos"] or t.qos  # the latest file knows the most publishers
+    meta = path / METADATA
+    old_text = meta.read_text(errors="replace") if meta.exists() else None
+    custom: dict[str, str] = {}
     try:
-        old = yaml.safe_load((path / METADATA).read_text())
-        old_custom = old["rosbag2_bagfile_information"].get("custom_data") or {}
+        custom = dict(yaml.load(old_text, Loader=YAML_LOADER)["rosbag2_bagfile_information"].get("custom_data") or {})
     except Exception:
         pass
-    atomic_write(path / METADATA, metadata_text(list(topics.values()), files, old_custom), True)
+    if not report.intact:
+        custom["pi2aan_recovered"] = (time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()) + ": "
+                                      + "; ".join(report.damaged or ["truncated files rewritten"]))[:2000]
+    text = metadata_text(list(topics.values()), files, custom)
+    if text != old_text:
+        if old_text is not None:
+            backup = _backup_name(meta)
+            os.replace(meta, backup)
+            report.backups.append(backup.name)
+        atomic_write(meta, text, True)
     report.files = [f.path for f in files]
     report.message_count = sum(f.count for f in files)
     if files:
@@ -178,21 +360,26 @@ def recover(path: str | Path) -> RecoverReport:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Console script ``pi2aan-bag-recover BAG...``."""
+    """Console script ``pi2aan-bag-recover BAG...``: 0 = every bag whole (intact or repaired),
+    1 = a bag it cannot repair, 2 = usage."""
     ap = argparse.ArgumentParser(
         prog="pi2aan-bag-recover",
-        description="Make a bag whose recorder was killed whole again: keep the complete chunks of a "
-        "truncated MCAP file and rebuild metadata.yaml from the files on disk.",
+        description="Make a bag whole again: a file whose recorder was killed or whose chunks are damaged is "
+        "rewritten from every intact chunk (the original kept as <file>.orig), with the same check "
+        "pi2aan-analyze makes; metadata.yaml is rebuilt from the files on disk. Says so, and changes nothing, "
+        "when no file has an intact chunk.",
     )
-    ap.add_argument("bags", nargs="+", metavar="BAG", help="bag directory")
+    ap.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directory (metadata.yaml + .mcap files)")
     args = ap.parse_args(argv)
     code = 0
     for b in args.bags:
         try:
             print(recover(b).text())
         except BagError as exc:
-            print(f"error: {exc}", file=sys.stderr)
+            print(f"pi2aan-bag-recover: {exc}", file=sys.stderr)
+            code = 1
+        except OSError as exc:
+            print(f"pi2aan-bag-recover: {exc.filename or b}: {exc.strerror or exc}; expected a writable bag",
+                  file=sys.stderr)
             code = 1
     return code
-
-

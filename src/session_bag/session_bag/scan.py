@@ -18,11 +18,15 @@ bag the ordinary way (rosbags), which names what is wrong with it.
 from __future__ import annotations
 
 import struct
+import zlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from .integrity import time_range
+from .layout import BagError
 
 __all__ = ["Records", "Scan", "ScanError", "scan"]
 
@@ -156,9 +160,11 @@ def _walk(data: bytes, path: Path) -> tuple[dict, dict, list, dict[int, int], in
     return schemas, channels, chunks, per_channel, count
 
 
-def _scan_file(path: Path, topics: set[str], seen: dict[str, str]) -> tuple[dict[str, list], int]:
+def _scan_file(path: Path, topics: set[str], seen: dict[str, str],
+               skip: set[int] = frozenset()) -> tuple[dict[str, list], int]:  # type: ignore[assignment]
     """Per topic, per chunk: (decompressed chunk, log times, payload starts, sizes) of one file,
-    and the file's message count; ``seen`` collects every topic's message type."""
+    and the file's message count; ``seen`` collects every topic's message type. The chunks at
+    the byte offsets ``skip`` (damaged ones, --skip-damaged) are left out."""
     data = path.read_bytes()
     if data[: len(MAGIC)] != MAGIC or data[-len(MAGIC):] != MAGIC:
         raise ScanError(f"{path}: not a complete MCAP file")
@@ -180,7 +186,7 @@ def _scan_file(path: Path, topics: set[str], seen: dict[str, str]) -> tuple[dict
     found = 0
     for chunk_at, compression, usize, index_at in chunks:
         cids = [cid for cid in index_at if cid in wanted]
-        if not cids:
+        if not cids or chunk_at in skip:
             continue
         chunk = _chunk_records(data, chunk_at, compression, usize, path)
         u8 = np.frombuffer(chunk, dtype=np.uint8)
@@ -202,7 +208,7 @@ def _scan_file(path: Path, topics: set[str], seen: dict[str, str]) -> tuple[dict
                 raise ScanError(f"{path}: a message index entry does not match its record")
             found += at.size
             out.setdefault(wanted[cid], []).append((chunk, log_time, at + _MESSAGE_HEADER, size))
-    if found != total:
+    if found != total and not skip:
         raise ScanError(f"{path}: the message indexes list {found} of {total} messages")
     return out, count
 
@@ -215,27 +221,39 @@ def _strided(u8: np.ndarray, dtype: str) -> np.ndarray:
 
 
 def _chunk_records(data: bytes, off: int, compression: str, size: int, path: Path) -> bytes:
-    """The decompressed records of the chunk record at byte ``off``."""
+    """The decompressed records of the chunk record at byte ``off``, their CRC checked (a
+    damaged chunk is a BagError, never a silent fallback: session_bag.integrity says why)."""
+    start, end, _, crc = struct.unpack_from("<QQQI", data, off + 9)
     pos = off + 1 + 8 + 8 + 8 + 8 + 4  # opcode, length, start, end, uncompressed size, crc
     (n,) = struct.unpack_from("<I", data, pos)
     pos += 4 + n
     (n,) = struct.unpack_from("<Q", data, pos)
-    raw = _decompress(compression, data[pos + 8 : pos + 8 + n], size)
+    try:
+        raw = _decompress(compression, data[pos + 8 : pos + 8 + n], size)
+    except ScanError:
+        raise
+    except Exception as exc:
+        raise BagError(f"{path}: chunk at byte {off} ({time_range(start, end)}) does not decompress "
+                       f"({type(exc).__name__}); expected an intact chunk") from None
     if len(raw) != size:
         raise ScanError(f"{path}: chunk at byte {off} decompresses to {len(raw)} bytes, not {size}")
+    if crc and zlib.crc32(raw) != crc:
+        raise BagError(f"{path}: chunk at byte {off} ({time_range(start, end)}) fails its CRC; "
+                       "expected an intact chunk")
     return raw
 
 
-def scan(files: Sequence[Path], topics: Iterable[str]) -> Scan:
-    """The messages of ``topics`` in the MCAP ``files`` of one bag (topics without any are left out)."""
+def scan(files: Sequence[Path], topics: Iterable[str], skip: dict[Path, set[int]] | None = None) -> Scan:
+    """The messages of ``topics`` in the MCAP ``files`` of one bag (topics without any are left out);
+    ``skip``: per file, the byte offsets of chunks to leave out (damaged ones)."""
     want = set(topics)
     parts: dict[str, list] = {}
     seen: dict[str, str] = {}
     count = 0
     for f in files:
         try:
-            found, n = _scan_file(Path(f), want, seen)
-        except ScanError:
+            found, n = _scan_file(Path(f), want, seen, (skip or {}).get(Path(f), set()))
+        except (ScanError, BagError):
             raise
         except Exception as exc:  # a record that does not parse: rosbags will say what is wrong
             raise ScanError(f"{f}: {type(exc).__name__}: {exc}") from None

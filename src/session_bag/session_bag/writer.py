@@ -1,13 +1,18 @@
-"""rosbag2 bags on MCAP that survive a crash: a split writer, a recover command, a checked reader.
+"""rosbag2 bags on MCAP that survive a crash: a writer, a recover command, a checked reader.
 
 Why not rosbags' ``Writer`` as is: it writes one MCAP file and ``metadata.yaml`` only on
 ``close()``, so a killed recorder leaves a bag no reader opens. This writer keeps the rosbag2
 layout (``metadata.yaml`` version 9 + ``<name>_<i>.mcap``, zstd per chunk, offered QoS in the
-channel metadata and in ``metadata.yaml``) but rolls to a new MCAP file every ``split_seconds``
-of data and rewrites ``metadata.yaml`` atomically after each file is closed. What is on disk is
-then always a readable bag of every closed file; a crash loses only the open file (at most
-``split_seconds`` of data plus what had not been received yet), and :func:`recover` salvages the
-complete chunks of that truncated file and rebuilds ``metadata.yaml`` from the files on disk.
+channel metadata and in ``metadata.yaml``, a ``rosbag2`` Metadata record in every file) and:
+
+- closes a chunk after ``chunk_seconds`` of data (or ``chunk_bytes``), writes it to the file at
+  once and fsyncs it (on the closing thread), so a killed writer loses at most the open chunk;
+- rolls to a new file on :meth:`roll` (the recorder: at each walking bout) or after
+  ``split_seconds`` of data, and rewrites ``metadata.yaml`` atomically after each closed file.
+
+What is on disk is then always a bag whose closed files are complete, and whose open file ends
+in complete chunks up to the last second: :func:`session_bag.recovery.recover` rewrites it from
+those chunks and rebuilds ``metadata.yaml`` from the files on disk.
 
 Message definitions and RIHS01 hashes come from rosbags' typestore, and the bags are read back
 with rosbags' reader (:func:`open_bag`), so one code path writes bags for the ROS recorder and
@@ -32,6 +37,7 @@ if TYPE_CHECKING:  # numpy is imported where blocks are written
 
 from .layout import (
     METADATA,
+    ROSBAG2_RECORD,
     BagError,
     FileInfo,
     TopicInfo,
@@ -39,6 +45,7 @@ from .layout import (
     dump_qos,
     latched_qos,
     metadata_text,
+    rosbag2_record,
     typestore,
     volatile_qos,
 )
@@ -61,14 +68,17 @@ class BagWriter:
         self,
         path: str | Path,
         *,
-        split_seconds: float = 1.0,
-        chunk_bytes: int = 256 * 1024,
+        split_seconds: float | None = None,
+        chunk_seconds: float = 1.0,
+        chunk_bytes: int = 4 * 1024 * 1024,
         fsync: bool = True,
         custom_data: dict[str, str] | None = None,
         background_close: bool = False,
     ) -> None:
-        if not split_seconds > 0.0:
-            raise BagError(f"split_seconds = {split_seconds!r}: expected a positive number of seconds")
+        if split_seconds is not None and not split_seconds > 0.0:
+            raise BagError(f"split_seconds = {split_seconds!r}: expected a positive number of seconds (or None)")
+        if not chunk_seconds > 0.0:
+            raise BagError(f"chunk_seconds = {chunk_seconds!r}: expected a positive number of seconds")
         self.path = Path(path)
         if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
             raise BagError(f"{self.path} exists already and is not an empty directory; not overwriting")
@@ -76,8 +86,11 @@ class BagWriter:
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise BagError(f"{self.path}: cannot create the bag directory: {exc}") from None
-        self.split_ns = int(split_seconds * 1e9)
+        self.split_ns = int(split_seconds * 1e9) if split_seconds is not None else None
+        self.chunk_ns = int(chunk_seconds * 1e9)
         self.chunk_bytes = int(chunk_bytes)
+        self._chunks_written = 0  # chunks of the open file that reached the file (flushed)
+        self.chunks_written = 0  # of the whole bag
         self.fsync = fsync
         self.custom_data = dict(custom_data or {})
         self._topics: dict[str, TopicInfo] = {}
@@ -126,18 +139,58 @@ class BagWriter:
         with self._lock:
             self._topics[topic] = TopicInfo(topic, msgtype, msgdef, rihs01, dump_qos(qos))
 
+    def set_qos(self, topic: str, qos: Sequence[Any]) -> None:
+        """The offered QoS of a registered topic, learnt later (from the graph): recorded in
+        metadata.yaml and in the channels of the files opened from now on."""
+        with self._lock:
+            if topic in self._topics:
+                self._topics[topic].qos = dump_qos(qos)
+
     # -- writing
     def write(self, topic: str, msgtype: str, stamp_ns: int, data: bytes | memoryview) -> None:
         """Record one serialised (CDR) message received at ``stamp_ns`` (bag time, ns)."""
         stamp_ns = int(stamp_ns)
         cid = self._channel_at(topic, msgtype, stamp_ns)
+        builder = self._mcap._Writer__chunk_builder  # mcap 1.6 (pinned): the open chunk
+        if builder.num_messages and stamp_ns - builder.message_start_time >= self.chunk_ns:
+            self._mcap.flush()  # the chunk holds chunk_seconds of data: to the file now
         self._mcap.add_message(cid, log_time=stamp_ns, data=bytes(data), publish_time=stamp_ns)
+        self._after_chunk()
         self._file_counts[topic] = self._file_counts.get(topic, 0) + 1
         st = self._file_stats
         st["start"] = stamp_ns if st["start"] is None else min(st["start"], stamp_ns)
         st["end"] = stamp_ns if st["end"] is None else max(st["end"], stamp_ns)
         st["count"] += 1
         self.message_count += 1
+
+    def _after_chunk(self) -> None:
+        """If mcap closed a chunk (chunk_bytes reached), flush it to the file and have it fsynced."""
+        n = self._mcap._Writer__statistics.chunk_count
+        if n != self._chunks_written:
+            self.chunks_written += n - self._chunks_written
+            self._chunks_written = n
+            self._stream.flush()
+            self._request_sync()
+
+    def flush(self) -> None:
+        """Close the open chunk now and write it to the file (and fsync it): the recorder calls
+        this from a wall-clock timer, so data time standing still never keeps a chunk in memory."""
+        if self._mcap is None:
+            return
+        if self._mcap._Writer__chunk_builder.num_messages:
+            self._mcap.flush()
+            self._after_chunk()
+
+    def _request_sync(self) -> None:
+        if not self.fsync:
+            return
+        if self._jobs is None:
+            os.fsync(self._stream.fileno())
+            return
+        try:  # the closing thread fsyncs; a sync already queued covers this one too
+            self._jobs.put_nowait(("sync", self._stream))
+        except queue.Full:
+            pass
 
     def write_block(self, topic: str, msgtype: str, stamps_ns: np.ndarray, payloads: np.ndarray) -> None:
         """Record n serialised messages of one size at once: ``payloads`` is an (n, L) uint8 array.
@@ -164,8 +217,14 @@ class BagWriter:
         while i < n:
             cid = self._channel_at(topic, msgtype, int(stamps[i]))
             builder = self._mcap._Writer__chunk_builder  # mcap 1.6 (pinned): the open chunk
+            if builder.num_messages and int(stamps[i]) - builder.message_start_time >= self.chunk_ns:
+                self._mcap.flush()
+                self._after_chunk()
+            chunk_start = builder.message_start_time if builder.num_messages else int(stamps[i])
             room = max(1, (self.chunk_bytes - builder.count) // rec.itemsize + 1)
-            j = min(n, i + room, int(np.searchsorted(stamps, self._file_first_ns + self.split_ns, side="left")))
+            j = min(n, i + room, int(np.searchsorted(stamps, chunk_start + self.chunk_ns, side="left")))
+            if self.split_ns is not None:
+                j = min(j, int(np.searchsorted(stamps, self._file_first_ns + self.split_ns, side="left")))
             j = max(j, i + 1)
             part = np.empty(j - i, dtype=rec)
             part["op"] = 0x05
@@ -194,7 +253,7 @@ class BagWriter:
             raise BagError(f"{self.path}: closing an MCAP file failed: {self._worker_error}")
         if topic not in self._topics:
             self.add_topic(topic, msgtype)
-        if self._mcap is not None and stamp_ns - self._file_first_ns >= self.split_ns:
+        if self._mcap is not None and self.split_ns is not None and stamp_ns - self._file_first_ns >= self.split_ns:
             self._close_file()
         if self._mcap is None:
             self._open_file(stamp_ns)
@@ -224,6 +283,7 @@ class BagWriter:
         builder.num_messages += m
         builder.record_writer.write(part.tobytes())
         w._Writer__maybe_finalize_chunk()
+        self._after_chunk()
 
     def write_msg(self, topic: str, msg: Any, stamp_ns: int) -> None:
         """Serialise a rosbags message object with the typestore and record it."""
@@ -231,7 +291,7 @@ class BagWriter:
         self.write(topic, msgtype, stamp_ns, typestore().serialize_cdr(msg, msgtype))
 
     def roll(self) -> None:
-        """Close the open file now (e.g. from a wall-clock timer when data time stands still)."""
+        """Close the open file now; the next message starts a new one (the recorder: a new bout)."""
         if self._mcap is not None:
             self._close_file()
 
@@ -264,7 +324,11 @@ class BagWriter:
         self._file_path = self.path / f"{self.path.name}_{self._next_index}.mcap"
         self._next_index += 1
         self._stream = open(self._file_path, "xb")
-        self._mcap = Writer(self._stream, chunk_size=self.chunk_bytes, compression=CompressionType.ZSTD)
+        # data CRCs on: the DataEnd record's CRC of the whole data section is the reader's
+        # one-pass check that nothing in the file changed (session_bag.integrity)
+        self._mcap = Writer(self._stream, chunk_size=self.chunk_bytes, compression=CompressionType.ZSTD,
+                            enable_data_crcs=True)
+        self._chunks_written = 0
         self._mcap.start(profile="ros2", library="pi2aan training_session")
         self._file_first_ns = first_ns
         self._file_stats = _empty_file_stats()
@@ -300,18 +364,22 @@ class BagWriter:
 
     def _finish(self, job: tuple) -> None:
         mcap, stream, file_path, st, counts = job
-        mcap.finish()
-        stream.flush()
-        if self.fsync:
-            os.fsync(stream.fileno())
-        stream.close()
         with self._lock:
             if st["count"]:
                 self._files.append(FileInfo(file_path.name, st["start"], st["end"], st["count"]))
                 for topic, n in counts.items():
                     self._topics[topic].count += n
-            else:
-                file_path.unlink(missing_ok=True)
+            text = metadata_text(list(self._topics.values()), self._files, self.custom_data)
+        if st["count"]:
+            mcap.flush()  # the last chunk before the record, as rosbag2 writes it at the end
+            mcap.add_metadata(ROSBAG2_RECORD, rosbag2_record(text))  # the bag as of this file
+        mcap.finish()
+        stream.flush()
+        if self.fsync:
+            os.fsync(stream.fileno())
+        stream.close()
+        if not st["count"]:
+            file_path.unlink(missing_ok=True)
         self._write_metadata()
 
     def _work(self) -> None:
@@ -320,6 +388,10 @@ class BagWriter:
             if job is None:
                 return
             try:
+                if job[0] == "sync":
+                    if not job[1].closed:
+                        os.fsync(job[1].fileno())
+                    continue
                 self._finish(job)
             except BaseException as exc:  # reported by the next write() / close()
                 self._worker_error = exc
