@@ -151,6 +151,9 @@ def _salvage(path: Path, data: bytes) -> _Salvage:
             if not later:
                 out.tail_at = pos
                 break
+            for c in index:  # the chunks the unreadable stretch held
+                if c.end > pos and c.offset < min(later):
+                    out.damaged.append(Damage(path, "its record does not parse", c.offset, c.start_ns, c.end_ns, True))
             pos = min(later)  # resynchronise at the next chunk the summary knows
             continue
         body, stop = pos + 9, pos + 9 + length
