@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """session_recorder: loss at 400 Hz on the contract's per-sample topics, and messages/s at saturation.
 
-Starts the real `session_recorder` process (contract topics, split_seconds 1.0, fsync on) and,
+Starts the real `session_recorder` process (contract topics, config defaults: 1-s chunks, fsync on) and,
 from this process, publishes
   1. the per-sample topics of DESIGN.md at 400 Hz for --seconds (7 streams: joint states, phase,
      torque command, reference, gain, true phase, intended angle = 2800 messages/s), then stops the
@@ -41,8 +41,8 @@ def _cpu_s(pid: int) -> float:
 
 def _start(out: Path, name: str) -> subprocess.Popen:
     exe = Path(sys.executable).parent / "session_recorder"
-    return subprocess.Popen([str(exe), "--ros-args", "-p", f"output_dir:={out}", "-p", f"session_name:={name}",
-                             "-p", "split_seconds:=1.0"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    return subprocess.Popen([str(exe), "--ros-args", "-p", f"output_dir:={out}", "-p", f"session_name:={name}"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
 
 
@@ -150,7 +150,7 @@ def main() -> int:
     rclpy.shutdown()
 
     print(f"# session_recorder, {k} streams published from one Python process, {args.seconds:.0f} s per rate, "
-          "split_seconds 1.0, fsync on")
+          "1-s chunks, fsync on")
     print("figure | value | limit | ratio")
     for rate, sent, got, cpu, files, late, cpu_used in rows:
         tag = f"{k} x {rate:.0f} Hz = {k * rate:.0f} msg/s"

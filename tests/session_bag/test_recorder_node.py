@@ -64,8 +64,17 @@ def _string_bytes(text: str) -> bytes:
     return bytes(typestore().serialize_cdr(String(data=text), "std_msgs/msg/String"))
 
 
+#: walking bouts and, between them, a pause the plan marks as not walking ("stand": not one of the
+#: names the recorder knows without a plan, so only the plan can tell it is no bout)
+PLAN = [("BSLN", True), ("stand", False), ("T-1", True), ("stand2", False), ("T-2", True)]
+
+
 def _plan_bytes() -> bytes:
-    return _string_bytes('{"profile": "t", "bouts": []}')
+    import json
+
+    bouts = [{"label": lab, "start": float(k), "end": k + 1.0, "walking": w, "assist": False}
+             for k, (lab, w) in enumerate(PLAN)]
+    return _string_bytes(json.dumps({"profile": "t", "bouts": bouts}))
 
 
 def _recorder_counts(node, ex):
@@ -151,12 +160,19 @@ def test_record_read_back_byte_identical_and_clean_stop(procs, tmp_path, ros_nod
     wait_until(lambda: state.get_subscription_count() > 0, DDS_TIMEOUT, "the recorder to subscribe /session/state",
                spin=lambda: ex.spin_once(timeout_sec=0.05))
     sent = []
-    for k, bout in enumerate(("BSLN", "waiting", "T-1", "waiting", "T-2")):
+    late_pub = None
+    for k, (bout, _) in enumerate(PLAN):
         state.publish(_string_bytes(bout))
         n_state = k + 1
         wait_until(lambda n_state=n_state: counts.get("/session/state", 0) >= n_state, DDS_TIMEOUT,
                    f"the recorder to report /session/state {bout}", spin=lambda: ex.spin_once(timeout_sec=0.05))
         sent += _publish_stream(js, ex, 240, start=len(sent))
+        if late_pub is None:  # a publisher that appears mid-bag: the recorded QoS must not change
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+            from sensor_msgs.msg import JointState
+
+            late_pub = node.create_publisher(JointState, "/orthosis/joint_states",
+                                             QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
     for i in range(50):
         msg = Clock()
         msg.clock.sec = i
@@ -191,6 +207,14 @@ def test_record_read_back_byte_identical_and_clean_stop(procs, tmp_path, ros_nod
     js_qos = dump_qos_v9(reader_qos := qos_of(tmp_path / "s1", "/orthosis/joint_states"))
     assert len(reader_qos) == 1 and js_qos[0]["reliability"] == "reliable" and js_qos[0]["depth"] == 0
     assert js_qos[0]["deadline"] == {"sec": 9223372036, "nsec": 854775807}  # infinite, as RMW_DURATION_INFINITE
+    # rosbags matches each file's channels to metadata.yaml's topics by QoS: every message is read
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([tmp_path / "s1"]) as r:
+        per_topic: dict[str, int] = {}
+        for con, _, _ in r.messages():
+            per_topic[con.topic] = per_topic.get(con.topic, 0) + 1
+        assert per_topic == {c.topic: c.msgcount for c in r.connections if c.msgcount}
     meta = (tmp_path / "s1" / "metadata.yaml").read_text()
     assert "2147483647" not in meta and "4294967295" not in meta  # one spelling of "infinite"
     # every file: a rosbag2 Metadata record, chunk CRCs that check, under mcap's own reader

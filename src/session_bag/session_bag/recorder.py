@@ -16,12 +16,24 @@ from typing import Any
 
 from gait_common.config import Config, ConfigError, load_params_file, param
 
-#: the topic whose value starts a new MCAP file (split_by_bout), and its values that are no bout
+#: the topic whose value starts a new MCAP file (split_by_bout); which of its values are walking
+#: bouts the plan on PLAN_TOPIC says, and before a plan is seen, every value but NOT_BOUTS
 BOUT_TOPIC = "/session/state"
-NOT_BOUTS = ("", "waiting", "done")
+PLAN_TOPIC = "/session/plan"
+NOT_BOUTS = ("", "waiting", "done", "break", "rest")
 
-__all__ = ["BOUT_TOPIC", "CONTRACT", "NOT_BOUTS", "RecorderConfig", "TopicSpec", "bag_path", "load_recorder_params",
-           "topic_specs"]
+
+def walking_bouts(plan_json: str) -> set[str] | None:
+    """The labels of the plan's walking bouts (None if the text is not a plan)."""
+    from gait_common.plan import Plan
+
+    try:
+        return {b.label for b in Plan.from_json(plan_json).bouts if b.walking}
+    except (ValueError, TypeError, KeyError):
+        return None
+
+__all__ = ["BOUT_TOPIC", "CONTRACT", "NOT_BOUTS", "PLAN_TOPIC", "RecorderConfig", "TopicSpec", "bag_path",
+           "load_recorder_params", "topic_specs", "walking_bouts"]
 
 
 @dataclass(frozen=True)
@@ -70,9 +82,7 @@ class RecorderConfig(Config):
     node_name = "session_recorder"
     output_dir: str = param("bags", doc="directory under which each session's bag is written")
     session_name: str = param("", doc="bag directory name under output_dir; empty = session_<UTC date_time>")
-    split_by_bout: bool = param(
-        True, doc="a new MCAP file at each walking bout /session/state names (any value but 'waiting' and 'done')"
-    )
+    split_by_bout: bool = param(True, doc="a new MCAP file at each walking bout of the plan that /session/state names")
     split_seconds: float = param(
         1800.0, lo=1.0, hi=86400.0, doc="a new MCAP file also after this much data in one file (a bound)", unit="s"
     )

@@ -27,7 +27,16 @@ from gait_common.lockstep import ProgressReporter
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 
 from .layout import BagError, latched_qos, qos_from_graph, volatile_qos
-from .recorder import BOUT_TOPIC, NOT_BOUTS, RecorderConfig, TopicSpec, bag_path, topic_specs
+from .recorder import (
+    BOUT_TOPIC,
+    NOT_BOUTS,
+    PLAN_TOPIC,
+    RecorderConfig,
+    TopicSpec,
+    bag_path,
+    topic_specs,
+    walking_bouts,
+)
 from .writer import BagWriter
 
 USAGE = """usage: session_recorder [--help] [--ros-args --params-file config/session.yaml -p name:=value ...]
@@ -57,6 +66,15 @@ def _msg_class(msgtype: str) -> Any:
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
+def _cdr_string(data: bytes) -> str | None:
+    """The text of a std_msgs/String in CDR (4-byte encapsulation header, uint32 length with the NUL)."""
+    try:
+        (n,) = struct.unpack_from("<I", data, 4)
+        return bytes(data[8 : 8 + n]).rstrip(b"\0").decode()
+    except (struct.error, UnicodeDecodeError):
+        return None
+
+
 class SessionRecorder(Node):
     def __init__(self) -> None:
         super().__init__("session_recorder")
@@ -84,6 +102,7 @@ class SessionRecorder(Node):
         self._subs: dict[str, Any] = {}
         self._offered: dict[str, int] = {}  # topic -> publishers whose QoS is recorded
         self._bout = ""  # the walking bout of the open file (split_by_bout)
+        self._walking: set[str] | None = None  # the plan's walking bouts, once /session/plan is seen
         self._pending: list[TopicSpec] = []
         for spec in self.specs:
             if spec.msgtype and not spec.match_publisher:
@@ -104,7 +123,6 @@ class SessionRecorder(Node):
             reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
             latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
             bag_qos = [qos_from_graph(p) for p in offered]
-            self._offered[spec.topic] = len(offered)
         else:
             reliable, latched = not spec.best_effort, spec.latched
             bag_qos = [latched_qos() if latched else volatile_qos(best_effort=spec.best_effort)]
@@ -145,22 +163,27 @@ class SessionRecorder(Node):
             return True
         return False
 
-    def _record_offered_qos(self, topic: str) -> None:
+    def _record_offered_qos(self, topic: str, final: bool) -> None:
         """Record the QoS the topic's publishers offer, as the graph reports them (rosbag2 does the
-        same), once they are known and again when more publishers appear."""
+        same). Fixed from the topic's first message on (``final``): rosbags matches each file's
+        channel to metadata.yaml's topic by its QoS, so it must never change within a bag."""
         try:
             pubs = self.get_publishers_info_by_topic(topic)
         except Exception:  # the graph is not available (shutting down)
-            return
+            pubs = []
         if pubs and len(pubs) > self._offered.get(topic, 0):
-            self._offered[topic] = len(pubs)
             self.writer.set_qos(topic, [qos_from_graph(p.qos_profile) for p in pubs])
+            self._offered[topic] = len(pubs)
+        if final:
+            self._offered[topic] = 1 << 30
 
     def _on_message(self, topic: str, msgtype: str, data: bytes) -> None:
-        if topic not in self._offered:
-            self._record_offered_qos(topic)  # before the topic's first message reaches a file
+        if self._offered.get(topic, 0) < 1 << 30:
+            self._record_offered_qos(topic, final=True)  # before the topic's first message reaches a file
         if topic == BOUT_TOPIC and self.cfg.split_by_bout:
             self._maybe_roll(data)
+        elif topic == PLAN_TOPIC and (text := _cdr_string(data)) is not None:
+            self._walking = walking_bouts(text) or self._walking
         try:
             self.writer.write(topic, msgtype, self.get_clock().now().nanoseconds, data)
             self.counts[topic] += 1
@@ -174,14 +197,11 @@ class SessionRecorder(Node):
                 self.get_logger().error(f"{self.path}: cannot write a message of {topic}: {exc}")
 
     def _maybe_roll(self, data: bytes) -> None:
-        """A new file when /session/state names a new walking bout (std_msgs/String CDR:
-        4-byte encapsulation header, uint32 length with the NUL, the text)."""
-        try:
-            (n,) = struct.unpack_from("<I", data, 4)
-            state = bytes(data[8 : 8 + n]).rstrip(b"\0").decode()
-        except (struct.error, UnicodeDecodeError):
+        """A new file when /session/state names a new walking bout."""
+        state = _cdr_string(data)
+        if state is None or state == self._bout:
             return
-        if state in NOT_BOUTS or state == self._bout:
+        if (state not in self._walking) if self._walking is not None else (state in NOT_BOUTS):
             return
         if self._bout:  # the first bout's file keeps what came before it
             try:
@@ -193,7 +213,8 @@ class SessionRecorder(Node):
 
     def _discover(self) -> None:
         for topic in self._subs:
-            self._record_offered_qos(topic)
+            if self._offered.get(topic, 0) < 1 << 30:
+                self._record_offered_qos(topic, final=False)
         if not self._pending:
             return
         types = dict(self.get_topic_names_and_types())

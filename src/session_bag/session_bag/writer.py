@@ -94,6 +94,7 @@ class BagWriter:
         self.fsync = fsync
         self.custom_data = dict(custom_data or {})
         self._topics: dict[str, TopicInfo] = {}
+        self._written: set[str] = set()  # topics with a channel in some file
         self._ids: dict[str, int] = {}
         self._files: list[FileInfo] = []
         self._mcap = None
@@ -139,12 +140,16 @@ class BagWriter:
         with self._lock:
             self._topics[topic] = TopicInfo(topic, msgtype, msgdef, rihs01, dump_qos(qos))
 
-    def set_qos(self, topic: str, qos: Sequence[Any]) -> None:
-        """The offered QoS of a registered topic, learnt later (from the graph): recorded in
-        metadata.yaml and in the channels of the files opened from now on."""
+    def set_qos(self, topic: str, qos: Sequence[Any]) -> bool:
+        """The offered QoS of a registered topic, learnt later (from the graph), as long as none of
+        its messages is written: rosbags matches each file's channel to metadata.yaml's topic by
+        its QoS, so it never changes within a bag. Returns whether it was set."""
         with self._lock:
-            if topic in self._topics:
-                self._topics[topic].qos = dump_qos(qos)
+            t = self._topics.get(topic)
+            if t is None or t.count or topic in self._written:
+                return False
+            t.qos = dump_qos(qos)
+            return True
 
     # -- writing
     def write(self, topic: str, msgtype: str, stamp_ns: int, data: bytes | memoryview) -> None:
@@ -349,6 +354,7 @@ class BagWriter:
             {"offered_qos_profiles": yaml.safe_dump(t.qos, sort_keys=False), "topic_type_hash": t.rihs01},
         )
         self._file_channels[topic] = cid
+        self._written.add(topic)
         return cid
 
     def _close_file(self) -> None:
