@@ -4,11 +4,13 @@ give one clear error naming the file."""
 from __future__ import annotations
 
 import shutil
+import struct
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rostest_utils import executable
@@ -346,3 +348,65 @@ def test_write_block_refuses_mismatched_rows(tmp_path):
             w.write_block("/x", "std_msgs/msg/Float64", np.array([1, 2]), np.zeros((3, 12), dtype=np.uint8))
         with pytest.raises(BagError, match="non-decreasing"):
             w.write_block("/x", "std_msgs/msg/Float64", np.array([2, 1]), np.zeros((2, 12), dtype=np.uint8))
+
+
+# ---- chunks of about a second, the rosbag2 record, QoS fixed once written ---------------------
+def test_chunks_hold_at_most_chunk_seconds_of_data_and_reach_the_file_when_closed(tmp_path):
+    """The SIGKILL bound of the writer: each chunk holds < chunk_seconds of data, and a closed
+    chunk is in the file (flushed) before the next message is taken, not at the file's close."""
+    from mcap.reader import make_reader
+
+    from session_bag.integrity import _chunk_at
+
+    bag = tmp_path / "c"
+    w = BagWriter(bag, chunk_seconds=1.0, fsync=False)
+    for i in range(350):  # 3.5 s at 100 Hz, one file (no time split by default)
+        w.write("/impedance/gain", "std_msgs/msg/Float64", int(i * 1e7), _float64(i))
+    (f,) = bag.glob("*.mcap")
+    data = f.read_bytes()  # while the writer is open: three complete chunks are on disk
+    pos, seen = 8, []
+    while pos + 9 <= len(data):  # the records on disk, one after another
+        op, length = struct.unpack_from("<BQ", data, pos)
+        if pos + 9 + length > len(data):
+            break
+        if op == 0x06:
+            ref = _chunk_at(data, pos, len(data))
+            seen.append((ref.start_ns, ref.end_ns))
+        pos += 9 + length
+    assert [(a // 10**6, b // 10**6) for a, b in seen] == [(0, 990), (1000, 1990), (2000, 2990)]
+    w.close()
+    with open(f, "rb") as fh:
+        summary = make_reader(fh, validate_crcs=True).get_summary()
+    spans = [(c.message_start_time, c.message_end_time) for c in summary.chunk_indexes]
+    assert len(spans) == 4 and all(b - a < 1_000_000_000 for a, b in spans)
+
+
+def test_every_file_has_a_rosbag2_record_that_rosbag2_can_read(tmp_path):
+    from mcap.reader import make_reader
+
+    bag = tmp_path / "r"
+    _write(bag, n=300, rate=100.0, split=1.0)
+    for f in sorted(bag.glob("*.mcap")):
+        with open(f, "rb") as fh:
+            (rec,) = [m for m in make_reader(fh).iter_metadata() if m.name == "rosbag2"]
+        meta = yaml.safe_load(rec.metadata["serialized_metadata"])
+        # the fields rosbag2's YAML decoder requires (rosbag2_storage/yaml.hpp, BagMetadata)
+        for key in ("version", "storage_identifier", "duration", "starting_time", "message_count",
+                    "topics_with_message_count", "compression_format", "compression_mode",
+                    "relative_file_paths", "files", "custom_data", "ros_distro"):
+            assert key in meta, key
+        assert meta["version"] == 9 and meta["ros_distro"] == "jazzy" and rec.metadata["ROS_DISTRO"] == "jazzy"
+        assert meta["relative_file_paths"][-1] == f.name  # the bag as of this file
+
+
+def test_qos_is_fixed_once_a_topic_is_written(tmp_path):
+    from session_bag.layout import latched_qos, volatile_qos
+
+    with BagWriter(tmp_path / "q", fsync=False) as w:
+        w.add_topic("/a", "std_msgs/msg/Float64")
+        assert w.set_qos("/a", [volatile_qos(depth=7)])  # nothing written yet: taken
+        w.write("/a", "std_msgs/msg/Float64", 0, _float64(1.0))
+        assert not w.set_qos("/a", [latched_qos()])  # written: a later QoS would hide messages from rosbags
+    with open_bag(tmp_path / "q") as r:
+        (q,) = r.qos("/a")
+        assert q.depth == 7 and q.durability.name == "VOLATILE" and r.message_count == 1
