@@ -163,8 +163,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for line in summary.get("skipped_damaged_chunks", []):
         print(f"pi2aan-analyze: skipped damaged {line}", file=sys.stderr)
-    print(f"{len(args.bags)} bag(s) analysed; wrote {Path(args.out) / 'summary.json'}, report.md, "
-          f"{', '.join(summary['figures'])}")
+    print(f"{len(args.bags)} bag(s) analysed; wrote {Path(args.out) / 'summary.json'}, "
+          f"{', '.join(['report.md', *summary['figures']])}")
     return 0
 
 
