@@ -138,9 +138,12 @@ def test_damage_anywhere_fails_the_analysis_then_recover_repairs_it(good_bag, tm
         assert f"left out: {victim}: chunk at byte" in report, report
     assert (bag / f"{victim.name}.orig").exists()  # the original, kept
     assert all(check_file(f).ok for f in bag.glob("*.mcap"))  # recover's result passes the analysis's check
-    assert analyze([str(bag), "--out", str(out), "--no-figures"]) == 0, capsys.readouterr().err
+    assert analyze([str(bag), "--out", str(out), "--no-figures"]) == 0
+    err = capsys.readouterr().err
+    assert f"pi2aan-analyze: note: {bag} was repaired by pi2aan-bag-recover" in err, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["sessions"]["T-1"]["rms_error_deg"] is not None
+    assert list(summary["repaired_bags"]) == [str(bag)]  # and what it lost, in summary.json too
     _external_readers_accept(bag)
     # and again: recover now finds it whole, changes nothing (no loop either way)
     assert recover_main([str(bag)]) == 0

@@ -14,7 +14,7 @@ from gait_common.plan import Plan
 from gait_common.topic_layouts import LANDSCAPE_TOPIC, TARGET_TOPIC, MultiArray, decode_landscape, decode_target
 from session_bag.cdr import decode_joint_position, joint_position_offset
 from session_bag.layout import BagError, typestore
-from session_bag.reader import DamagedBagError, bag_files, open_bag
+from session_bag.reader import DamagedBagError, bag_files, custom_data, open_bag
 from session_bag.scan import Records, ScanError, scan
 
 TOPICS = (
@@ -44,6 +44,7 @@ class SessionData:
     modes: list[tuple[float, str]]
     dropped: dict[str, int] = field(default_factory=dict)  # malformed messages per topic
     skipped: list[str] = field(default_factory=list)  # damaged chunks left out (--skip-damaged), one line each
+    repaired: str | None = None  # what pi2aan-bag-recover left out of this bag, if it repaired it
 
 
 def _stamp(header: Any) -> float:
@@ -85,12 +86,15 @@ def load_session(path: str | Path, skip_damaged: bool = False) -> SessionData:
                 c.add(topic, int(rec.log_time_ns[k]), rec.payload(k))
         out = c.session()
         out.skipped = skipped
+        out.repaired = custom_data(path).get("pi2aan_recovered")
         return out
     with open_bag(path) as reader:
         c = _Collector.checked(path, reader.topics, reader.message_count)
         for topic, _, stamp_ns, data in reader.raw(TOPICS):
             c.add(topic, stamp_ns, data)
-    return c.session()
+    out = c.session()
+    out.repaired = custom_data(path).get("pi2aan_recovered")
+    return out
 
 
 class _Collector:

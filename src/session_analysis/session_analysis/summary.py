@@ -105,11 +105,16 @@ def analyse(bags: Sequence[str | Path], out: str | Path, figures: bool = True,
     """Analyse bags into ``out`` (summary.json, report.md, figures); returns the summary.
 
     A damaged bag raises DamagedBagError before anything is written; with ``skip_damaged`` its
-    damaged chunks are left out, and summary.json's ``skipped_damaged_chunks`` lists them."""
+    damaged chunks are left out, and summary.json's ``skipped_damaged_chunks`` lists them. A bag
+    pi2aan-bag-recover repaired is analysed as it is, and ``repaired_bags`` says what it lost."""
     sessions = [load_session(b, skip_damaged=skip_damaged) for b in bags]
-    skipped = [line for s in sessions for line in s.skipped]
-    return write_results([analyse_session(s) for s in sessions], out, figures,
-                         extra={"skipped_damaged_chunks": skipped} if skip_damaged else None)
+    extra: dict[str, Any] = {}
+    if skip_damaged:
+        extra["skipped_damaged_chunks"] = [line for s in sessions for line in s.skipped]
+    repaired = {str(s.path): s.repaired for s in sessions if s.repaired}
+    if repaired:  # analysed whole, but what recover left out is not in the bag: say so
+        extra["repaired_bags"] = repaired
+    return write_results([analyse_session(s) for s in sessions], out, figures, extra=extra)
 
 
 def write_results(results: Sequence[SessionResult], out: str | Path, figures: bool = True,
@@ -163,6 +168,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for line in summary.get("skipped_damaged_chunks", []):
         print(f"pi2aan-analyze: skipped damaged {line}", file=sys.stderr)
+    for bag, note in summary.get("repaired_bags", {}).items():
+        print(f"pi2aan-analyze: note: {bag} was repaired by pi2aan-bag-recover ({note})", file=sys.stderr)
     print(f"{len(args.bags)} bag(s) analysed; wrote {Path(args.out) / 'summary.json'}, "
           f"{', '.join(['report.md', *summary['figures']])}")
     return 0

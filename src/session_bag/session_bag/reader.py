@@ -159,6 +159,16 @@ def bag_files(path: str | Path, check: bool = True) -> list[Path]:
     return paths
 
 
+def custom_data(path: str | Path) -> dict[str, str]:
+    """metadata.yaml's ``custom_data`` (``pi2aan_recovered``: what pi2aan-bag-recover left out)."""
+    try:
+        data = yaml.load((Path(path) / METADATA).read_text(), Loader=YAML_LOADER)
+        custom = data["rosbag2_bagfile_information"].get("custom_data") or {}
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+        return {}
+    return {str(k): str(v) for k, v in custom.items()} if isinstance(custom, dict) else {}
+
+
 def open_bag(path: str | Path) -> BagReader:
     """Open a bag directory with rosbags' reader; a bad bag raises one BagError naming the file."""
     path = Path(path)
