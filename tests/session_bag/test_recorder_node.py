@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from rostest_utils import DDS_TIMEOUT, executable, wait_until
 
+from session_bag.integrity import check_file
 from session_bag.layout import typestore
 from session_bag.reader import open_bag
 from session_bag.recovery import recover
@@ -238,22 +239,32 @@ def test_sigkilled_recorder_loses_at_most_two_seconds(procs, tmp_path, ros_node)
     """SIGKILL while the stream runs (fsync on, as in a session): the bag on disk is salvaged up to
     its last complete chunk, and what is lost is only the last ~2 s of what was sent before the kill."""
     node, ex = ros_node
-    js, _ = _start_publishers(node, ex)
+    js, plan = _start_publishers(node, ex)
+    state = _start_state(node)
+    plan.publish(_plan_bytes())
     proc = _start_recorder(procs, tmp_path, "killed", fsync=True)
     counts = _recorder_counts(node, ex)
-    wait_until(lambda: js.get_subscription_count() > 0, DDS_TIMEOUT, "the recorder to subscribe",
-               spin=lambda: ex.spin_once(timeout_sec=0.05))
+    wait_until(lambda: js.get_subscription_count() > 0 and state.get_subscription_count() > 0, DDS_TIMEOUT,
+               "the recorder to subscribe", spin=lambda: ex.spin_once(timeout_sec=0.05))
+    state.publish(_string_bytes("BSLN"))
     sent = _publish_stream(js, ex, 400)
-    # the recorder has the first second: the rest is streamed and the recorder killed mid-stream
+    # the recorder has BSLN's second; T-1 starts a file, is streamed and the recorder killed mid-stream
     wait_until(lambda: counts.get("/orthosis/joint_states", 0) >= 400, DDS_TIMEOUT,
                "the recorder to report the first second", spin=lambda: ex.spin_once(timeout_sec=0.05))
-    sent += _publish_stream(js, ex, 1600, start=len(sent))  # 4 s more
+    state.publish(_string_bytes("T-1"))
+    wait_until(lambda: counts.get("/session/state", 0) >= 2, DDS_TIMEOUT,
+               "the recorder to report T-1", spin=lambda: ex.spin_once(timeout_sec=0.05))
+    sent += _publish_stream(js, ex, 1800, start=len(sent))  # 4.5 s more: the kill lands inside a chunk
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(DDS_TIMEOUT)
     bag = tmp_path / "killed"
-    files = list(bag.glob("*.mcap"))
-    assert len(files) == 1  # one file (no bouts here), open when the recorder died
+    files = sorted(bag.glob("*.mcap"))
+    assert [f.name for f in files] == ["killed_0.mcap", "killed_1.mcap"]  # BSLN's, closed; T-1's, open
+    assert check_file(files[0]).ok and check_file(files[1]).truncated
+    with open_bag(bag) as reader:  # readable as it is: BSLN's closed file, every sample of it
+        assert reader.message_counts["/orthosis/joint_states"] == 400
     report = recover(bag)
+    assert list(report.salvaged) == ["killed_1.mcap"]  # only the open file is rewritten
     assert report.salvaged and report.backups  # the truncated file was rewritten, the original kept
     with open_bag(bag) as reader:
         got = [bytes(d) for _, _, _, d in reader.raw(["/orthosis/joint_states"])]
@@ -266,9 +277,9 @@ def test_sigkilled_recorder_loses_at_most_two_seconds(procs, tmp_path, ros_node)
     assert lost_s <= 2.0, f"lost {lost_s:.2f} s of data: more than 2 s ({report.text()})"
     from mcap.reader import make_reader
 
-    with open(files[0], "rb") as fh:  # the recovered file checks under mcap's reader, with its rosbag2 record
+    with open(files[1], "rb") as fh:  # the recovered file checks under mcap's reader, with its rosbag2 record
         r = make_reader(fh, validate_crcs=True)
-        assert sum(1 for _ in r.iter_messages(topics=["/orthosis/joint_states"])) == len(got)
+        assert sum(1 for _ in r.iter_messages(topics=["/orthosis/joint_states"])) == len(got) - 400
         assert any(m.name == "rosbag2" for m in r.iter_metadata())
 
 
