@@ -81,6 +81,9 @@ def _overwrite(f: Path, where: str) -> None:
     elif where == "message_index":  # the message index after a chunk: entries point elsewhere
         at = ref.end + 9 + 2 + 4 + 8  # first entry's offset field
         b[at : at + 8] = (7).to_bytes(8, "little")
+    elif where == "header":  # the Header record's library string: outside every chunk
+        at = data.index(b"pi2aan training_session")
+        b[at : at + 6] = b"XXXXXX"
     elif where == "summary":
         _, summary_start, _ = _footer(data)
         b[summary_start + 20] ^= 0xFF
@@ -105,7 +108,7 @@ def _external_readers_accept(bag: Path) -> None:
         assert sum(1 for _ in r.messages()) == r.message_count > 0
 
 
-DAMAGES = ["bitflip", "chunk64", "chunk_header", "message_index", "summary", "cut8"]
+DAMAGES = ["bitflip", "chunk64", "chunk_header", "message_index", "header", "summary", "cut8"]
 
 
 @pytest.mark.parametrize("damage", DAMAGES)

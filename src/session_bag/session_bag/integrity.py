@@ -195,8 +195,8 @@ def check_file(path: Path, data: bytes | None = None) -> FileCheck:
     # message indexes are checked entry by entry only where the data CRC says something changed
     chunk_damage = _check_chunks(path, data, data_end_at, index, chk, indexes=bool(data_crc))
     if data_crc and not chunk_damage:
-        chk.damages.append(Damage(path, "its data section fails its CRC outside every chunk (a schema, channel, "
-                                        "metadata or message index record changed)", len(MAGIC)))
+        chk.damages.append(Damage(path, "its data section fails its CRC outside every chunk (a header, schema, "
+                                        "channel, metadata or message index record changed)", len(MAGIC)))
     return chk
 
 
