@@ -11,6 +11,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from rostest_utils import executable
 from synthetic_session import SyntheticSession, write_session
 
@@ -198,3 +200,42 @@ def test_the_console_scripts_agree_on_a_damaged_bag(good_bag, tmp_path):
     assert fix.returncode == 0 and "repaired" in fix.stdout, fix.stderr
     again = run(executable("pi2aan-analyze"), str(bag), "--out", str(tmp_path / "o"), "--no-figures")
     assert again.returncode == 0, again.stderr
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(which=st.integers(0, 3), at=st.floats(0.0, 1.0, exclude_max=True), n=st.integers(1, 64),
+       seed=st.integers(0, 2**32 - 1))
+def test_any_bytes_changed_anywhere_are_found_and_never_loop(good_bag, tmp_path_factory, which, at, n, seed):
+    """Up to 64 bytes changed anywhere in any file: the check finds it, the analysis refuses the
+    bag, and recover either says it cannot or leaves a bag the same check passes, which the
+    analysis never sends back to recover."""
+    import random
+
+    from session_analysis.session_data import load_session
+    from session_bag.layout import BagError
+    from session_bag.reader import DamagedBagError
+    from session_bag.recovery import recover
+
+    bag = _copy(good_bag, tmp_path_factory.mktemp("fuzz"), "b")
+    f = sorted(bag.glob("*.mcap"))[which]
+    b = bytearray(f.read_bytes())
+    pos = int(at * len(b))
+    rng = random.Random(seed)
+    for k in range(pos, min(pos + n, len(b))):
+        b[k] ^= rng.randrange(1, 256)  # every byte of the range changes
+    f.write_bytes(bytes(b))
+    assert not check_file(f).ok
+    with pytest.raises(DamagedBagError, match=str(f)):
+        load_session(bag)
+    try:
+        recover(bag)
+    except BagError as exc:
+        assert "cannot repair" in str(exc)
+        return
+    assert all(check_file(p).ok for p in bag.glob("*.mcap"))
+    try:
+        load_session(bag)
+    except DamagedBagError as exc:  # never: that would be the loop of issue 19, row 9
+        raise AssertionError(f"analysis still finds damage after recover: {exc}") from None
+    except BagError:
+        pass  # what was lost can leave too little to analyse (e.g. the plan's chunk): said, not looped

@@ -184,7 +184,8 @@ def check_file(path: Path, data: bytes | None = None) -> FileCheck:
     if data_end_at >= len(MAGIC) and data[data_end_at] == _OP_DATA_END:
         (length, data_crc) = struct.unpack_from("<QI", data, data_end_at + 1)
         if length != 4:
-            data_crc = 0
+            chk.damages.append(Damage(path, "its DataEnd record does not parse", data_end_at))
+            return chk
     else:
         chk.damages.append(Damage(path, "its data section has no DataEnd record where the footer says", data_end_at))
         return chk
