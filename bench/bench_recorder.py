@@ -160,7 +160,7 @@ def main() -> int:
         per_cpu_s = sent / max(cpu_used, 1e-9)
         print(f"recorder messages per CPU second, {tag} | {per_cpu_s:.0f} | {k * 400:.0f} "
               f"| {per_cpu_s / (k * 400):.2f}")
-        print(f"MCAP files written, {tag} | {files} | >= {int(args.seconds)} | -")
+        print(f"MCAP files written (one per bout; this stream has none) | {files} | 1 | -")
     return 0
 
 
