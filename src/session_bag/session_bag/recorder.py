@@ -1,8 +1,8 @@
 """What the session recorder records, and where: the topic contract of DESIGN.md, no rclpy.
 
-The node (:mod:`session_bag.recorder_node`) subscribes each of these topics as raw CDR with
-the QoS its publisher offers (reliable; transient-local for the latched ones) and hands the bytes
-to :class:`session_bag.writer.BagWriter`.
+The node (:mod:`session_bag.recorder_node`) subscribes each of these topics as raw CDR
+(reliable; transient-local for the latched ones), records the QoS its publishers offer as the
+graph reports it, and hands the bytes to :class:`session_bag.writer.BagWriter`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,24 @@ from typing import Any
 
 from gait_common.config import Config, ConfigError, load_params_file, param
 
-__all__ = ["CONTRACT", "RecorderConfig", "TopicSpec", "bag_path", "load_recorder_params", "topic_specs"]
+#: the topic whose value starts a new MCAP file (split_by_bout); which of its values are walking
+#: bouts the plan on PLAN_TOPIC says, and before a plan is seen, every value but NOT_BOUTS
+BOUT_TOPIC = "/session/state"
+PLAN_TOPIC = "/session/plan"
+NOT_BOUTS = ("", "waiting", "done", "break", "rest")
+
+
+def walking_bouts(plan_json: str) -> set[str] | None:
+    """The labels of the plan's walking bouts (None if the text is not a plan)."""
+    from gait_common.plan import Plan
+
+    try:
+        return {b.label for b in Plan.from_json(plan_json).bouts if b.walking}
+    except (ValueError, TypeError, KeyError):
+        return None
+
+__all__ = ["BOUT_TOPIC", "CONTRACT", "NOT_BOUTS", "PLAN_TOPIC", "RecorderConfig", "TopicSpec", "bag_path",
+           "load_recorder_params", "topic_specs", "walking_bouts"]
 
 
 @dataclass(frozen=True)
@@ -65,8 +82,14 @@ class RecorderConfig(Config):
     node_name = "session_recorder"
     output_dir: str = param("bags", doc="directory under which each session's bag is written")
     session_name: str = param("", doc="bag directory name under output_dir; empty = session_<UTC date_time>")
+    split_by_bout: bool = param(True, doc="a new MCAP file at each walking bout of the plan that /session/state names")
     split_seconds: float = param(
-        1.0, lo=0.05, hi=60.0, doc="roll to a new MCAP file after this much data: a crash loses at most this", unit="s"
+        1800.0, lo=1.0, hi=86400.0, doc="a new MCAP file also after this much data in one file (a bound)", unit="s"
+    )
+    chunk_seconds: float = param(
+        1.0, lo=0.05, hi=2.0,
+        doc="close, write and fsync a chunk after this much data (and wall time): a SIGKILL loses about this",
+        unit="s",
     )
     queue_depth: int = param(
         5000, lo=10, hi=100000, doc="subscription depth (reliable): 12.5 s at 400 Hz, as the publishers keep"
@@ -74,7 +97,7 @@ class RecorderConfig(Config):
     discovery_period_s: float = param(
         0.5, lo=0.05, hi=10.0, doc="how often to look for configured topics not in the contract", unit="s"
     )
-    fsync: bool = param(True, doc="fsync each closed MCAP file and metadata.yaml (power-loss safety)")
+    fsync: bool = param(True, doc="fsync each chunk, each closed MCAP file and metadata.yaml (power-loss safety)")
 
     def check(self) -> None:
         if not self.output_dir.strip():
