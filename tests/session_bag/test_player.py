@@ -105,11 +105,11 @@ def test_player_node_replays_bytes_and_clock(bag, procs):
         assert proc.returncode == 0, procs.output(proc)
         assert [bytes(g) for g in got] == [_float64(i) for i in range(200)]
         assert len(states) == 1
-        # /clock is volatile: a reader the player's graph view had not yet discovered when it
-        # started (its other readers matched) may miss a prefix (seen under load: from 5.01 s on);
-        # what arrives is the bag's time, in order, up to its last stamp
+        # the player starts once our three readers are matched and stay so (SETTLE_S): every /clock
+        # tick arrives, from the bag's first stamp (a stress run once lost the first when playback
+        # began between the discovery of two of our readers)
         stamps = [5_000_000_000 + i * 10_000_000 for i in range(200)]
-        assert clocks and clocks == stamps[len(stamps) - len(clocks):], clocks[:5]
+        assert clocks == stamps, clocks[:5]
     finally:
         ex.shutdown()
         node.destroy_node()
