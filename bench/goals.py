@@ -40,6 +40,8 @@ GOALS: list[tuple[str, str, Callable[[str, str, str], bool]]] = [
     (r"^paper protocol, \d+ subjects \[simulated", ">= 2000 x", lambda v, lim, r: _num(v) >= 2000.0),
     (r"^analysis / rosbags raw read", ">= 50 % of the raw read rate (time <= 2 x)", lambda v, lim, r: _num(v) <= 2.0),
     (r"^messages lost, 7 x 400 Hz", "0", lambda v, lim, r: _of(v) == 0.0),
+    (r"^study on Dask \(LocalCluster\) vs local processes", "<= 1.10 x local", lambda v, lim, r: _num(r) <= 1.10),
+    (r"^study throughput on", ">= 2000 x", lambda v, lim, r: _num(v) >= 2000.0),
 ]
 
 
