@@ -13,7 +13,7 @@ from gait_phase import PhaseEstimator, PhaseEstimatorConfig, stamp_to_seconds
 
 pytestmark = pytest.mark.slow
 
-NAMES = ["gait_phase", "stride_index", "last_stride_valid"]
+NAMES = ["gait_phase"]
 
 
 # the `ros` fixture (a peer node and its spin) is in tests/conftest.py
@@ -50,6 +50,8 @@ def test_every_valid_sample_gets_one_phase_with_its_stamp_and_bad_inputs_are_cou
         Clock = None
     got: list = []
     diags: list = []
+    strides: list = []
+    node.create_subscription(DiagnosticArray, "/gait/stride", strides.append, qos)
     node.create_subscription(JointState, "/gait/phase", got.append, qos)
     node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
     wait_until(
@@ -134,15 +136,21 @@ def test_every_valid_sample_gets_one_phase_with_its_stamp_and_bad_inputs_are_cou
     for out, (ts, s) in zip(got, expected):
         assert stamp_to_seconds(out.header.stamp.sec, out.header.stamp.nanosec) == ts
         assert list(out.name) == NAMES
-        assert len(out.position) == 3 and len(out.velocity) == 3 and len(out.effort) == 0
+        assert len(out.position) == 1 and len(out.velocity) == 1 and len(out.effort) == 0
         # the node and the in-process core agree (DESIGN.md, per-sample determinism)
         assert out.position[0] == pytest.approx(s.phi, abs=1e-9)
-        assert out.position[1] == float(s.stride_index)
-        assert out.position[2] == (1.0 if s.last_stride_valid else 0.0)
         assert out.velocity[0] == pytest.approx(s.omega, abs=1e-9)
-        assert list(out.velocity[1:]) == [0.0, 0.0]
         assert 0.0 <= out.position[0] < 2.0 * math.pi
-    assert max(o.position[1] for o in got) >= 2  # strides were segmented
+    # one /gait/stride event per new stride, stamped with its first sample, in order
+    from gait_common.messages import stride_pairs
+    from gait_common.topic_layouts import decode_stride
+
+    want = [(ts, s.stride_index, s.last_stride_valid) for ts, s in expected if s.new_stride]
+    wait_until(lambda: len(strides) >= len(want), DDS_TIMEOUT, "every /gait/stride event", spin=spin)
+    got_strides = [(stamp_to_seconds(m.header.stamp.sec, m.header.stamp.nanosec), *decode_stride(stride_pairs(m)))
+                   for m in strides]
+    assert got_strides == want
+    assert len(want) >= 2 and want[-1][1] >= 2  # strides were segmented
 
     def counted():
         for v in status_values():

@@ -13,12 +13,13 @@ from rostest_utils import DDS_TIMEOUT, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Header, String
 
-from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joints_msg, multiarray_msg
-from gait_common.topic_layouts import encode_phase, encode_policy
+from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joints_msg, multiarray_msg, stride_msg
+from gait_common.topic_layouts import encode_phase, encode_policy, encode_stride
 
 TYPES = {
     "/orthosis/joint_states": JointState,
     "/gait/phase": JointState,
+    "/gait/stride": DiagnosticArray,
     "/orthosis/torque_command": JointState,
     "/impedance/reference": JointState,
     "/impedance/gain": Float64,
@@ -39,7 +40,7 @@ LATCHED = {"/pi2aan/mode", "/session/target_trajectory", "/session/plan", "/sess
 def qos_of(topic: str):
     if topic in LATCHED:
         return LATCHED_QOS
-    if topic in ("/orthosis/heel_strike", "/orthosis/toe_off"):
+    if topic in ("/orthosis/heel_strike", "/orthosis/toe_off", "/gait/stride"):
         return EVENT_QOS
     if topic == "/diagnostics":
         return 10
@@ -63,8 +64,13 @@ def joint(t: float, names, position=(), velocity=(), effort=()) -> JointState:
     return m
 
 
-def phase_msg(t: float, phi: float, k: int, valid: bool = True) -> JointState:
-    return joints_msg(stamp(t), encode_phase(phi, k, valid, 2 * math.pi))
+def phase_msg(t: float, phi: float) -> JointState:
+    return joints_msg(stamp(t), encode_phase(phi, 2 * math.pi))
+
+
+def stride_event(t: float, k: int, valid: bool = True) -> DiagnosticArray:
+    """/gait/stride: stride k starts at the sample of stamp t."""
+    return stride_msg(stamp(t), encode_stride(k, valid))
 
 
 def policy_msg(k: int, W) -> Float64MultiArray:

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 import pytest
-from graph_utils import GraphProbe, joint, phase_msg, plan_json, policy_msg
+from graph_utils import GraphProbe, joint, phase_msg, plan_json, policy_msg, stride_event
 from rclpy.duration import Duration
 from rostest_utils import DDS_TIMEOUT, params_overlay
 from std_msgs.msg import String
@@ -34,7 +34,7 @@ def test_commands_stamped_zero_when_transparent_and_policy_applied(procs, probe)
     proc = start(procs)
     # /diagnostics last: once the node's diagnostics reach us, it has matched the other readers too
     probe.sub("/orthosis/torque_command", "/impedance/gain", "/impedance/reference", "/diagnostics")
-    for t in ("/orthosis/joint_states", "/gait/phase", "/session/plan", "/session/target_trajectory",
+    for t in ("/orthosis/joint_states", "/gait/phase", "/gait/stride", "/session/plan", "/session/target_trajectory",
               "/pi2aan/stride_policy"):
         probe.wait_matched(t)
     probe.pub("/session/plan").publish(String(data=plan_json([("BSLN", 0.0, 1.0, False), ("T-1", 1.0, 100.0, True)])))
@@ -50,13 +50,16 @@ def test_commands_stamped_zero_when_transparent_and_policy_applied(procs, probe)
     for topic in ("/session/plan", "/session/target_trajectory", "/pi2aan/stride_policy"):
         assert probe.pub(topic).wait_for_all_acked(Duration(seconds=DDS_TIMEOUT)), f"{topic} not acknowledged"
 
-    samples = [(0.5, 0), (0.51, 0), (1.5, 2), (1.51, 2)]  # two transparent (BSLN), two assisting (T-1, stride 2)
-    for t, k in samples:
+    # stride 2 starts at 1.5 s: its /gait/stride event, acknowledged before the samples go out
+    probe.pub("/gait/stride").publish(stride_event(1.5, 2))
+    assert probe.pub("/gait/stride").wait_for_all_acked(Duration(seconds=DDS_TIMEOUT)), "/gait/stride not acknowledged"
+    samples = [0.5, 0.51, 1.5, 1.51]  # two transparent (BSLN, stride 0), two assisting (T-1, stride 2)
+    for t in samples:
         probe.pub("/orthosis/joint_states").publish(joint(t, ["ankle"], [math.radians(4.0)], [0.0], [0.0]))
-        probe.pub("/gait/phase").publish(phase_msg(t, 1.0, k))
+        probe.pub("/gait/phase").publish(phase_msg(t, 1.0))
     probe.wait(lambda: len(probe.got["/orthosis/torque_command"]) >= 4, DDS_TIMEOUT, "4 torque commands")
     cmds = probe.got["/orthosis/torque_command"]
-    assert [c.header.stamp.sec + c.header.stamp.nanosec * 1e-9 for c in cmds] == pytest.approx([s[0] for s in samples])
+    assert [c.header.stamp.sec + c.header.stamp.nanosec * 1e-9 for c in cmds] == pytest.approx(samples)
     assert [c.name for c in cmds] == [["ankle"]] * 4
     assert cmds[0].effort[0] == 0.0 and cmds[1].effort[0] == 0.0          # exactly zero when transparent
     assert cmds[2].effort[0] == pytest.approx(5.0 * (1 - math.exp(-1.0)))  # (1)-(3) with g = 0.2, 5 deg beyond the band
@@ -73,9 +76,9 @@ def test_malformed_input_dropped_with_diagnostic(procs, probe):
     probe.pub("/session/target_trajectory").publish(multiarray_msg(encode_target([0.1] * 7)))  # wrong length
     probe.pub("/pi2aan/stride_policy").publish(policy_msg(0, [[0.2] * 9] * 10))                # wrong shape
     bad = [
-        (joint(1.0, ["knee"], [0.1], [0.0], [0.0]), phase_msg(1.0, 1.0, 0)),                  # wrong joint name
-        (joint(1.01, ["ankle"], [float("nan")], [0.0], [0.0]), phase_msg(1.01, 1.0, 0)),     # NaN angle
-        (joint(1.02, ["ankle"], [], [], []), phase_msg(1.02, 1.0, 0)),                        # empty arrays
+        (joint(1.0, ["knee"], [0.1], [0.0], [0.0]), phase_msg(1.0, 1.0)),                  # wrong joint name
+        (joint(1.01, ["ankle"], [float("nan")], [0.0], [0.0]), phase_msg(1.01, 1.0)),     # NaN angle
+        (joint(1.02, ["ankle"], [], [], []), phase_msg(1.02, 1.0)),                        # empty arrays
         (joint(1.03, ["ankle"], [0.0], [0.0], [0.0]), joint(1.03, ["gait_phase"], [float("nan")], [0.0])),  # NaN phase
     ]
     for js, ph in bad:
@@ -85,7 +88,7 @@ def test_malformed_input_dropped_with_diagnostic(procs, probe):
                "6 dropped inputs on /diagnostics")
     # No target was accepted, so even a good sample now is transparent: no spike, exactly zero.
     probe.pub("/orthosis/joint_states").publish(joint(2.0, ["ankle"], [-0.5], [0.0], [0.0]))
-    probe.pub("/gait/phase").publish(phase_msg(2.0, 1.0, 0))
+    probe.pub("/gait/phase").publish(phase_msg(2.0, 1.0))
     probe.wait(lambda: len(probe.got["/orthosis/torque_command"]) >= 1, DDS_TIMEOUT, "a command for the good sample")
     assert all(c.effort[0] == 0.0 for c in probe.got["/orthosis/torque_command"])
     d = probe.diag_values("impedance_controller")

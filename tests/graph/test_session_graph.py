@@ -36,6 +36,7 @@ CONTRACT = {
     "/orthosis/heel_strike": "std_msgs/msg/Header",
     "/orthosis/toe_off": "std_msgs/msg/Header",
     "/gait/phase": "sensor_msgs/msg/JointState",
+    "/gait/stride": "diagnostic_msgs/msg/DiagnosticArray",
     "/orthosis/torque_command": "sensor_msgs/msg/JointState",
     "/impedance/reference": "sensor_msgs/msg/JointState",
     "/impedance/gain": "std_msgs/msg/Float64",
@@ -128,7 +129,27 @@ def test_per_sample_topics_carry_the_sample_stamp(session):
         assert stamps == samples[: len(stamps)], f"{topic}: stamps differ from the samples'"
         assert len(samples) - len(stamps) <= 5, f"{topic}: {len(stamps)} messages for {len(samples)} samples"
     phase = m["/gait/phase"][0][1]
-    assert list(phase.name) == ["gait_phase", "stride_index", "last_stride_valid"]
+    assert list(phase.name) == ["gait_phase"] and len(phase.position) == len(phase.velocity) == 1
+
+
+def test_layouts_read_right_by_generic_tools(session):
+    """Each MultiArrayLayout's dims multiply to the data after data_offset (what Foxglove and
+    PlotJuggler assume); each /gait/stride event starts a stride at one of the samples, in order."""
+    from gait_common.messages import stride_pairs
+    from gait_common.topic_layouts import decode_stride
+
+    m = session["msgs"]
+    for topic in ("/pi2aan/landscape", "/pi2aan/stride_policy", "/session/target_trajectory"):
+        assert m[topic], topic
+        for _, msg in m[topic]:
+            sizes = [d.size for d in msg.layout.dim]
+            assert int(np.prod(sizes)) == len(msg.data) - msg.layout.data_offset, (topic, sizes, len(msg.data))
+            assert msg.layout.dim[0].stride == int(np.prod(sizes)), (topic, [d.stride for d in msg.layout.dim])
+    samples = {stamp_ns(x) for _, x in m["/orthosis/joint_states"]}
+    events = [(stamp_ns(x), *decode_stride(stride_pairs(x))) for _, x in m["/gait/stride"]]
+    assert len(events) > 100 and all(t in samples for t, _, _ in events)
+    assert [k for _, k, _ in events] == list(range(1, len(events) + 1))
+    assert any(v for _, _, v in events) and not all(v for _, _, v in events)
 
 
 def test_both_modes_and_zero_torque_when_transparent(session):

@@ -31,11 +31,11 @@ class ProgressReporter:
     def __init__(self, node: Any, every: int = 20) -> None:
         from std_msgs.msg import Header
 
-        from .messages import EVENT_QOS
+        from .messages import EVENT_QOS, node_topic
 
         self._Header = Header
         self.name = node.get_name()
-        self.pub = node.create_publisher(Header, PROGRESS_TOPIC, EVENT_QOS)
+        self.pub = node.create_publisher(Header, node_topic(PROGRESS_TOPIC), EVENT_QOS)
         self.every = max(1, int(every))
         self.count = 0
         self.last: Any = None  # newest stamp handled and not yet reported

@@ -13,6 +13,10 @@ The QoS choices (DESIGN.md, "QoS"):
 - events (`/orthosis/heel_strike`, `/orthosis/toe_off`): RELIABLE, depth 1000.
 - session topics (`/session/*`, `/pi2aan/mode`): RELIABLE, TRANSIENT_LOCAL, depth 1 (latched):
   a node that starts or restarts late still learns the plan, target and mode.
+
+Names (DESIGN.md, "Namespaces"): every node creates its topics and services by relative name
+(:func:`node_topic`), so ``--ros-args -r __ns:=/left`` moves them with the node; ``/clock``,
+``/rosout``, ``/parameter_events`` and ``/diagnostics`` stay global, as ROS keeps them.
 """
 
 from __future__ import annotations
@@ -37,7 +41,23 @@ __all__ = [
     "joints_msg",
     "multiarray_msg",
     "StampJoin",
+    "GLOBAL_TOPICS",
+    "node_topic",
+    "stride_msg",
+    "stride_pairs",
 ]
+
+#: names that stay global whatever the node's namespace (ROS keeps them so: one clock per domain,
+#: the aggregators listen to /diagnostics, whose statuses carry the fully qualified node name)
+GLOBAL_TOPICS = frozenset({"/clock", "/rosout", "/parameter_events", "/diagnostics"})
+
+
+def node_topic(name: str) -> str:
+    """A contract name as a node creates it: relative (``/gait/phase`` → ``gait/phase``), so the
+    node's namespace applies; the names of :data:`GLOBAL_TOPICS` stay absolute."""
+    if name in GLOBAL_TOPICS:
+        return name
+    return name.lstrip("/")
 
 SAMPLE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE,
@@ -99,6 +119,35 @@ def multiarray_msg(a: MultiArray) -> Any:
     msg.layout.data_offset = a.data_offset
     msg.data = list(a.data)
     return msg
+
+
+def stride_msg(stamp: Any, pairs: Sequence[tuple[str, str]], hardware_id: str = "") -> Any:
+    """The diagnostic_msgs/DiagnosticArray of a /gait/stride event (one status, level OK, the
+    key-values of :func:`gait_common.topic_layouts.encode_stride`), stamped with the stride's
+    first sample."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from .topic_layouts import STRIDE_STATUS_NAME
+
+    values = dict(pairs)
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp
+    msg.status = [DiagnosticStatus(
+        level=DiagnosticStatus.OK, name=STRIDE_STATUS_NAME, hardware_id=hardware_id,
+        message=f"stride {values.get('stride_index', '?')} starts "
+                f"(previous valid: {values.get('last_stride_valid', '?')})",
+        values=[KeyValue(key=k, value=v) for k, v in pairs])]
+    return msg
+
+
+def stride_pairs(msg: Any) -> list[tuple[str, str]]:
+    """The key-values of a /gait/stride DiagnosticArray (rclpy's or rosbags'); ValueError if it has
+    no status."""
+    from .topic_layouts import STRIDE_TOPIC
+
+    if not msg.status:
+        raise ValueError(f"{STRIDE_TOPIC}: expected one status, got none")
+    return [(str(kv.key), str(kv.value)) for kv in msg.status[0].values]
 
 
 def joint_values(msg: Any, joint: str, *fields: str) -> tuple[float, ...]:

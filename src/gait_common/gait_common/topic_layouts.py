@@ -1,10 +1,11 @@
 """One encode/decode pair per message layout of the topic contract (DESIGN.md, "Topics"), no rclpy.
 
 The layouts that carry more than one number — a landscape, a stride policy, the target, a phase
-sample — are written and read in one place, here, so that the learner, the impedance node, the
+sample, a stride event — are written and read in one place, here, so that the learner, the impedance node, the
 study's bag writer, the analysis and the tests cannot disagree about them. The values are plain:
 a std_msgs/Float64MultiArray is a :class:`MultiArray` (dims, data, data_offset) and a
-sensor_msgs/JointState a :class:`Joints` (names, position, velocity, effort). Reading one from a
+sensor_msgs/JointState a :class:`Joints` (names, position, velocity, effort), and a stride event's
+key-values (diagnostic_msgs/KeyValue pairs) a tuple of (key, value) strings. Reading one from a
 message of either library (rclpy's or rosbags') is duck-typed (:meth:`MultiArray.of`); building a
 message takes a thin adapter: :func:`gait_common.messages.multiarray_msg` (rclpy) and
 :func:`session_bag.layout.multiarray_record` (rosbags).
@@ -24,20 +25,25 @@ import numpy as np
 
 __all__ = [
     "LANDSCAPE_TOPIC",
-    "PHASE_NAMES",
+    "PHASE_JOINT",
+    "STRIDE_KEYS",
     "PHASE_TOPIC",
     "POLICY_TOPIC",
+    "STRIDE_TOPIC",
     "TARGET_TOPIC",
     "Dim",
     "Joints",
     "MultiArray",
+    "StrideTrack",
     "decode_landscape",
     "decode_phase",
     "decode_policy",
+    "decode_stride",
     "decode_target",
     "encode_landscape",
     "encode_phase",
     "encode_policy",
+    "encode_stride",
     "encode_target",
 ]
 
@@ -45,9 +51,16 @@ LANDSCAPE_TOPIC = "/pi2aan/landscape"
 POLICY_TOPIC = "/pi2aan/stride_policy"
 TARGET_TOPIC = "/session/target_trajectory"
 PHASE_TOPIC = "/gait/phase"
+STRIDE_TOPIC = "/gait/stride"
 
-#: the joints of a /gait/phase sample: position [φ, k, v], velocity [ω, 0, 0]
-PHASE_NAMES = ("gait_phase", "stride_index", "last_stride_valid")
+#: the joint of a /gait/phase sample: position φ, velocity ω
+PHASE_JOINT = "gait_phase"
+#: the keys of a /gait/stride event (diagnostic_msgs/KeyValue), in this order
+STRIDE_KEYS = ("stride_index", "last_stride_valid")
+#: the DiagnosticStatus name of a /gait/stride event
+STRIDE_STATUS_NAME = "gait_phase: stride"
+#: the landscape's dims: a 2×P array, row 0 = w, row 1 = g at the kernel centres
+LANDSCAPE_DIMS = ("w_then_g", "kernel")
 
 #: fewest samples of θ_d over the cycle that anyone can interpolate (the protocol sends 200)
 MIN_TARGET_SAMPLES = 4
@@ -101,20 +114,37 @@ def _finite(topic: str, values: np.ndarray, what: str) -> np.ndarray:
 
 # ---- /pi2aan/landscape -------------------------------------------------------------------
 def encode_landscape(w: Sequence[float] | np.ndarray, g: Sequence[float] | np.ndarray) -> MultiArray:
-    """data = w (P values) then g(φ_1…φ_P) (P values); dims ``w`` (P) and ``g_centers`` (P)."""
+    """A 2×P array: row 0 = w, row 1 = g(φ_1…φ_P); dims ``w_then_g`` (2, stride 2P), ``kernel`` (P, stride P)."""
     wv = [float(x) for x in w]
     gv = [float(x) for x in g]
-    return MultiArray((Dim("w", len(wv), len(wv) + len(gv)), Dim("g_centers", len(gv), len(gv))), tuple(wv + gv))
+    if len(wv) != len(gv):
+        raise ValueError(f"{LANDSCAPE_TOPIC}: expected as many g values as weights, got {len(gv)} and {len(wv)}")
+    p = len(wv)
+    return MultiArray((Dim(LANDSCAPE_DIMS[0], 2, 2 * p), Dim(LANDSCAPE_DIMS[1], p, p)), tuple(wv + gv))
+
+
+def _landscape_p(a: MultiArray, n: int) -> int:
+    """P from the layout: (w_then_g = 2, kernel = P); bags recorded before the 2×P layout said
+    (w = P, g_centers = P), which is read too; no layout at all: half the data."""
+    labels = tuple(d.label for d in a.dims)
+    if labels == LANDSCAPE_DIMS:
+        if a.dims[0].size != 2:
+            raise ValueError(f"{LANDSCAPE_TOPIC}: expected dim '{LANDSCAPE_DIMS[0]}' of size 2, got {a.dims[0].size}")
+        return int(a.dims[1].size)
+    if labels == ("w", "g_centers"):
+        return int(a.dims[0].size)
+    if not labels:
+        return n // 2
+    raise ValueError(f"{LANDSCAPE_TOPIC}: expected layout dims {list(LANDSCAPE_DIMS)}, got {list(labels)}")
 
 
 def decode_landscape(a: MultiArray, P: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(w, g) of a landscape. P comes from the dim ``w`` (else half the data); with ``P`` given it
-    must match. Wrong length or layout, NaN or inf → ValueError."""
+    """(w, g) of a landscape. P comes from the layout; with ``P`` given it must match. Wrong length
+    or layout, NaN or inf → ValueError."""
     data = a.payload()
-    labels = {d.label: d.size for d in a.dims}
-    p = int(labels.get("w", data.size // 2))
+    p = _landscape_p(a, data.size)
     if P is not None and p != P:
-        raise ValueError(f"{LANDSCAPE_TOPIC}: expected P = {P} kernels (dim 'w'), got {p}")
+        raise ValueError(f"{LANDSCAPE_TOPIC}: expected P = {P} kernels (dim '{LANDSCAPE_DIMS[1]}'), got {p}")
     if p < 1 or data.size != 2 * p:
         raise ValueError(f"{LANDSCAPE_TOPIC}: expected 2·P = {2 * p} values (w then g at the centres), got {data.size}")
     _finite(LANDSCAPE_TOPIC, data, "w and g")
@@ -166,28 +196,73 @@ def decode_target(a: MultiArray, samples: int | None = None) -> np.ndarray:
 
 
 # ---- /gait/phase ----------------------------------------------------------------------------
-def encode_phase(phi: float, stride: int, last_stride_valid: bool, omega: float) -> Joints:
-    """names [gait_phase, stride_index, last_stride_valid]: position [φ, k, v], velocity [ω, 0, 0]."""
-    return Joints(PHASE_NAMES, (float(phi), float(stride), 1.0 if last_stride_valid else 0.0), (float(omega), 0.0, 0.0),
-                  ())
+def encode_phase(phi: float, omega: float) -> Joints:
+    """One joint ``gait_phase``: position φ (rad), velocity ω (rad/s)."""
+    return Joints((PHASE_JOINT,), (float(phi),), (float(omega),), ())
 
 
-def decode_phase(names: Sequence[str], position: Sequence[float]) -> tuple[float, int, bool]:
-    """(φ, stride index k, last stride valid) of a phase sample, its joints found by name.
-    A missing joint or position, or a NaN or inf → ValueError."""
+def decode_phase(names: Sequence[str], position: Sequence[float]) -> float:
+    """φ of a phase sample, its joint found by name. A missing joint or position, or a NaN or inf
+    → ValueError."""
     names = list(names)
-    out = []
-    for joint in PHASE_NAMES:
-        try:
-            i = names.index(joint)
-        except ValueError:
-            raise ValueError(f"{PHASE_TOPIC}: expected a '{joint}' entry (names: {names})") from None
-        if i >= len(position):
-            raise ValueError(
-                f"{PHASE_TOPIC}: '{joint}' has no position ({len(position)} values for {len(names)} names)"
-            )
-        v = float(position[i])
-        if not math.isfinite(v):
-            raise ValueError(f"{PHASE_TOPIC}: '{joint}' position is {v}")
-        out.append(v)
-    return out[0], int(out[1]), out[2] > 0.5
+    try:
+        i = names.index(PHASE_JOINT)
+    except ValueError:
+        raise ValueError(f"{PHASE_TOPIC}: expected a '{PHASE_JOINT}' entry (names: {names})") from None
+    if i >= len(position):
+        raise ValueError(
+            f"{PHASE_TOPIC}: '{PHASE_JOINT}' has no position ({len(position)} values for {len(names)} names)"
+        )
+    v = float(position[i])
+    if not math.isfinite(v):
+        raise ValueError(f"{PHASE_TOPIC}: '{PHASE_JOINT}' position is {v}")
+    return v
+
+
+# ---- /gait/stride ---------------------------------------------------------------------------
+def encode_stride(stride: int, last_stride_valid: bool) -> tuple[tuple[str, str], ...]:
+    """The key-values of the event "stride k starts at this stamp": ``stride_index`` = k,
+    ``last_stride_valid`` = ``true``/``false`` (whether stride k−1 was a valid roll-out)."""
+    if stride < 0:
+        raise ValueError(f"{STRIDE_TOPIC}: expected a stride index >= 0, got {stride}")
+    return ((STRIDE_KEYS[0], str(int(stride))), (STRIDE_KEYS[1], "true" if last_stride_valid else "false"))
+
+
+def decode_stride(pairs: Sequence[tuple[str, str]]) -> tuple[int, bool]:
+    """(k, stride k−1 valid) of a stride event's key-values; a missing key, a k that is not a whole
+    number ≥ 0 or a validity other than true/false → ValueError."""
+    values = dict(pairs)
+    missing = [k for k in STRIDE_KEYS if k not in values]
+    if missing:
+        raise ValueError(f"{STRIDE_TOPIC}: expected keys {list(STRIDE_KEYS)}, missing {missing}")
+    text = values[STRIDE_KEYS[0]]
+    if not text.isdigit():
+        raise ValueError(f"{STRIDE_TOPIC}: expected stride_index = a whole number >= 0, got {text!r}")
+    valid = values[STRIDE_KEYS[1]]
+    if valid not in ("true", "false"):
+        raise ValueError(f"{STRIDE_TOPIC}: expected last_stride_valid = true or false, got {valid!r}")
+    return int(text), valid == "true"
+
+
+class StrideTrack:
+    """The stride a phase sample belongs to, from the /gait/stride events (plain Python).
+
+    The estimator publishes the event of stride k (stamped with its first sample) before that
+    sample's /gait/phase, as the plant publishes a heel strike before its sample; a consumer adds
+    each event as it comes and asks :meth:`at` for each sample in stamp order. Before the first
+    event a sample is in stride 0, whose predecessor was no roll-out (the estimator's start)."""
+
+    def __init__(self) -> None:
+        self._events: list[tuple[int, int, bool]] = []  # (stamp ns, k, k−1 valid), not yet reached
+        self.current: tuple[int, bool] = (0, False)
+
+    def add(self, stamp_ns: int, stride: int, last_stride_valid: bool) -> None:
+        self._events.append((int(stamp_ns), int(stride), bool(last_stride_valid)))
+        self._events.sort()
+
+    def at(self, stamp_ns: int) -> tuple[int, bool]:
+        """(k, stride k−1 valid) at a sample's stamp; stamps must not go back."""
+        while self._events and self._events[0][0] <= stamp_ns:
+            _, k, valid = self._events.pop(0)
+            self.current = (k, valid)
+        return self.current

@@ -1,9 +1,11 @@
-"""ROS 2 node ``phase_estimator``: /orthosis/joint_states + /orthosis/heel_strike -> /gait/phase.
+"""ROS 2 node ``phase_estimator``: /orthosis/joint_states + /orthosis/heel_strike -> /gait/phase, /gait/stride.
 
 A thin wrapper around :class:`gait_phase.estimator.PhaseEstimator` (DESIGN.md): one
 ``/gait/phase`` JointState per valid joint-state sample, stamped with that sample's
-stamp, names ``[gait_phase, stride_index, last_stride_valid]``, position
-``[phi, k, 1.0|0.0]``, velocity ``[omega, 0.0, 0.0]``, effort ``[]``. Malformed inputs
+stamp, one joint ``gait_phase``: position ``[phi]``, velocity ``[omega]``, effort ``[]``; and at
+the first sample of each stride k >= 1, before its phase, one ``/gait/stride`` event
+(diagnostic_msgs/DiagnosticArray stamped with that sample: ``stride_index`` k,
+``last_stride_valid`` true/false). Malformed inputs
 (no ``ankle`` entry, NaN, a stamp not after the previous one; a heel strike with a zero
 stamp) are dropped and counted on ``/diagnostics``, never passed on. Acts only on
 message stamps, so it runs unchanged under ``use_sim_time``.
@@ -24,9 +26,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from gait_common.messages import EVENT_QOS, SAMPLE_QOS, joints_msg
+from gait_common.messages import EVENT_QOS, SAMPLE_QOS, joints_msg, node_topic, stride_msg
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
-from gait_common.topic_layouts import PHASE_TOPIC, encode_phase
+from gait_common.topic_layouts import PHASE_TOPIC, STRIDE_TOPIC, encode_phase, encode_stride
 
 from .config import PhaseEstimatorConfig
 from .estimator import PhaseEstimator, stamp_to_seconds
@@ -54,10 +56,11 @@ class PhaseEstimatorNode(Node):
         # (1 s at 100 Hz, 0.25 s at 400 Hz) so that a consumer busy for a moment catches up
         # instead of dropping; a longer backlog would only make the output stale.
         # (the contract's SAMPLE_QOS / EVENT_QOS: RELIABLE, KEEP_LAST 100, VOLATILE)
-        self.pub = self.create_publisher(JointState, PHASE_TOPIC, SAMPLE_QOS)
+        self.pub = self.create_publisher(JointState, node_topic(PHASE_TOPIC), SAMPLE_QOS)
+        self.stride_pub = self.create_publisher(DiagnosticArray, node_topic(STRIDE_TOPIC), EVENT_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "/orthosis/joint_states", self.on_joint_state, SAMPLE_QOS)
-        self.create_subscription(Header, "/orthosis/heel_strike", self.on_heel_strike, EVENT_QOS)
+        self.create_subscription(JointState, node_topic("/orthosis/joint_states"), self.on_joint_state, SAMPLE_QOS)
+        self.create_subscription(Header, node_topic("/orthosis/heel_strike"), self.on_heel_strike, EVENT_QOS)
         self.counts = {
             "samples": 0,
             "published": 0,
@@ -100,7 +103,10 @@ class PhaseEstimatorNode(Node):
             self._dt_recent.append(t - self._last_t)
         self._last_t = t
         s = self.est.update(t, theta)
-        phase = encode_phase(s.phi, s.stride_index, s.last_stride_valid, s.omega)
+        if s.new_stride:  # before the sample's phase: consumers apply it at this stamp (StrideTrack)
+            self.stride_pub.publish(stride_msg(msg.header.stamp, encode_stride(s.stride_index, s.last_stride_valid),
+                                               self.get_fully_qualified_name()))
+        phase = encode_phase(s.phi, s.omega)
         self.pub.publish(joints_msg(msg.header.stamp, phase, msg.header.frame_id))
         self.counts["published"] += 1
         if self._fault_pending:

@@ -33,7 +33,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, String
 
 from gait_common.lockstep import PROGRESS_TOPIC
-from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_state, joint_values, stamp_ns
+from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_state, joint_values, node_topic, stamp_ns
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.plan import Plan
 from gait_common.topic_layouts import TARGET_TOPIC, MultiArray, decode_target
@@ -72,17 +72,17 @@ class SimNode(Node):
         super().__init__("orthosis_sim")
         self.cfg = cfg = declare_config(self, SimNodeConfig)
         self.stepper = SimStepper(Simulation(cfg.sim_config(), seed=cfg.seed), StepperConfig.of(cfg))
-        self.pub_js = self.create_publisher(JointState, "/orthosis/joint_states", SAMPLE_QOS)
-        self.pub_hs = self.create_publisher(Header, "/orthosis/heel_strike", EVENT_QOS)
-        self.pub_to = self.create_publisher(Header, "/orthosis/toe_off", EVENT_QOS)
-        self.pub_phase = self.create_publisher(JointState, "/sim/true_phase", SAMPLE_QOS)
-        self.pub_int = self.create_publisher(JointState, "/sim/intended_angle", SAMPLE_QOS)
+        self.pub_js = self.create_publisher(JointState, node_topic("/orthosis/joint_states"), SAMPLE_QOS)
+        self.pub_hs = self.create_publisher(Header, node_topic("/orthosis/heel_strike"), EVENT_QOS)
+        self.pub_to = self.create_publisher(Header, node_topic("/orthosis/toe_off"), EVENT_QOS)
+        self.pub_phase = self.create_publisher(JointState, node_topic("/sim/true_phase"), SAMPLE_QOS)
+        self.pub_int = self.create_publisher(JointState, node_topic("/sim/intended_angle"), SAMPLE_QOS)
         self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS) if cfg.lockstep else None
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "/orthosis/torque_command", self.on_command, SAMPLE_QOS)
-        self.create_subscription(String, "/session/plan", self.on_plan, LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, TARGET_TOPIC, self.on_target, LATCHED_QOS)
-        self.create_subscription(Header, PROGRESS_TOPIC, self.on_progress, EVENT_QOS)
+        self.create_subscription(JointState, node_topic("/orthosis/torque_command"), self.on_command, SAMPLE_QOS)
+        self.create_subscription(String, node_topic("/session/plan"), self.on_plan, LATCHED_QOS)
+        self.create_subscription(Float64MultiArray, node_topic(TARGET_TOPIC), self.on_target, LATCHED_QOS)
+        self.create_subscription(Header, node_topic(PROGRESS_TOPIC), self.on_progress, EVENT_QOS)
         self.start_timer = self.create_timer(0.02, self.try_start)
         self.create_timer(1.0, self.publish_diag)
 

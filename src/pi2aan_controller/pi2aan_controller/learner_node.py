@@ -22,7 +22,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from gait_common.config import Config, param
-from gait_common.messages import LATCHED_QOS, SAMPLE_QOS, multiarray_msg
+from gait_common.messages import LATCHED_QOS, SAMPLE_QOS, multiarray_msg, node_topic
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.topic_layouts import LANDSCAPE_TOPIC, POLICY_TOPIC, encode_landscape, encode_policy
 
@@ -57,13 +57,13 @@ class LearnerNode(JoinedSampleInputs, Node):
             self.get_logger().info(f"learner state restored from {self.state_path}")
         self.counts = {"samples": 0, "strides_used": 0, "strides_skipped": 0, "updates": 0, "dropped": 0}
 
-        self.pub_policy = self.create_publisher(Float64MultiArray, POLICY_TOPIC, SAMPLE_QOS)
-        self.pub_landscape = self.create_publisher(Float64MultiArray, LANDSCAPE_TOPIC, SAMPLE_QOS)
-        self.pub_cost = self.create_publisher(Float64, "/pi2aan/epoch_cost", SAMPLE_QOS)
-        self.pub_mode = self.create_publisher(String, "/pi2aan/mode", LATCHED_QOS)
+        self.pub_policy = self.create_publisher(Float64MultiArray, node_topic(POLICY_TOPIC), SAMPLE_QOS)
+        self.pub_landscape = self.create_publisher(Float64MultiArray, node_topic(LANDSCAPE_TOPIC), SAMPLE_QOS)
+        self.pub_cost = self.create_publisher(Float64, node_topic("/pi2aan/epoch_cost"), SAMPLE_QOS)
+        self.pub_mode = self.create_publisher(String, node_topic("/pi2aan/mode"), LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.init_inputs()
-        self.create_service(Trigger, "/pi2aan/reset", self.on_reset)
+        self.create_service(Trigger, node_topic("/pi2aan/reset"), self.on_reset)
         self.create_timer(1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def set_target(self, samples: np.ndarray) -> None:

@@ -1,18 +1,38 @@
 """What the impedance and learner nodes share on their input side (no maths here).
 
-Both join `/gait/phase` with `/orthosis/joint_states` by stamp, follow `/session/plan` and
+Both join `/gait/phase` with `/orthosis/joint_states` by stamp, take each sample's stride from the
+`/gait/stride` events (:class:`gait_common.topic_layouts.StrideTrack`), follow `/session/plan` and
 `/session/target_trajectory`, and drop malformed input with a count and a diagnostic. The
 subclass provides ``process()`` (what to do with the joined samples) and ``set_target(samples)``.
 """
 
 from __future__ import annotations
 
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from gait_common.messages import LATCHED_QOS, SAMPLE_QOS, StampJoin, joint_values, stamp_ns
+from gait_common.messages import (
+    EVENT_QOS,
+    LATCHED_QOS,
+    SAMPLE_QOS,
+    StampJoin,
+    joint_values,
+    node_topic,
+    stamp_ns,
+    stride_pairs,
+)
 from gait_common.plan import Plan
-from gait_common.topic_layouts import PHASE_TOPIC, TARGET_TOPIC, MultiArray, decode_phase, decode_target
+from gait_common.topic_layouts import (
+    PHASE_TOPIC,
+    STRIDE_TOPIC,
+    TARGET_TOPIC,
+    MultiArray,
+    StrideTrack,
+    decode_phase,
+    decode_stride,
+    decode_target,
+)
 
 
 def named(topic: str, exc: Exception) -> str:
@@ -27,13 +47,15 @@ class JoinedSampleInputs:
     def init_inputs(self) -> None:
         self.plan: Plan | None = None
         self.join: StampJoin = StampJoin()
+        self.strides = StrideTrack()
         self.problems: list[str] = []
         self.counts.setdefault("samples", 0)
         self.counts.setdefault("dropped", 0)
-        self.create_subscription(JointState, "/orthosis/joint_states", self.on_joint_states, SAMPLE_QOS)
-        self.create_subscription(JointState, PHASE_TOPIC, self.on_phase, SAMPLE_QOS)
-        self.create_subscription(Float64MultiArray, TARGET_TOPIC, self.on_target, LATCHED_QOS)
-        self.create_subscription(String, "/session/plan", self.on_plan, LATCHED_QOS)
+        self.create_subscription(JointState, node_topic("/orthosis/joint_states"), self.on_joint_states, SAMPLE_QOS)
+        self.create_subscription(DiagnosticArray, node_topic(STRIDE_TOPIC), self.on_stride, EVENT_QOS)
+        self.create_subscription(JointState, node_topic(PHASE_TOPIC), self.on_phase, SAMPLE_QOS)
+        self.create_subscription(Float64MultiArray, node_topic(TARGET_TOPIC), self.on_target, LATCHED_QOS)
+        self.create_subscription(String, node_topic("/session/plan"), self.on_plan, LATCHED_QOS)
 
     def drop(self, what: str) -> None:
         self.counts["dropped"] += 1
@@ -48,14 +70,25 @@ class JoinedSampleInputs:
         self.join.add_right(stamp_ns(msg.header.stamp), theta)
         self.process()
 
-    def on_phase(self, msg: JointState) -> None:
-        """(φ, stride index, validity of the previous stride, stamp) waits for its measured angle."""
+    def on_stride(self, msg: DiagnosticArray) -> None:
+        """A stride's first sample: from its stamp on, samples belong to stride k."""
         try:
-            phi, k, valid = decode_phase(msg.name, msg.position)
+            k, valid = decode_stride(stride_pairs(msg))
+        except ValueError as exc:
+            return self.drop(str(exc))
+        self.strides.add(stamp_ns(msg.header.stamp), k, valid)
+
+    def on_phase(self, msg: JointState) -> None:
+        """(φ, stride index, validity of the previous stride, stamp) waits for its measured angle;
+        the stride is the one of the latest /gait/stride event at or before its stamp."""
+        try:
+            phi = decode_phase(msg.name, msg.position)
         except ValueError as exc:
             return self.drop(str(exc))
         self.counts["samples"] += 1
-        self.join.add_left(stamp_ns(msg.header.stamp), (phi, k, valid, msg.header.stamp))
+        key = stamp_ns(msg.header.stamp)
+        k, valid = self.strides.at(key)
+        self.join.add_left(key, (phi, k, valid, msg.header.stamp))
         self.process()
 
     def on_target(self, msg: Float64MultiArray) -> None:

@@ -19,7 +19,7 @@ from std_msgs.msg import Header
 from std_srvs.srv import SetBool, Trigger
 
 from gait_common.config import ConfigError
-from gait_common.messages import EVENT_QOS, SAMPLE_QOS, joint_values, stamp_s
+from gait_common.messages import EVENT_QOS, SAMPLE_QOS, joint_values, node_topic, stamp_s
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 
 from .config import DriverConfig
@@ -50,15 +50,15 @@ class OrthosisDriver(Node):
             )
         self.core = DriverCore(self.cfg)
         self.lock = threading.Lock()
-        self.pub_js = self.create_publisher(JointState, "/orthosis/joint_states", SAMPLE_QOS)
-        self.pub_hs = self.create_publisher(Header, "/orthosis/heel_strike", EVENT_QOS)
-        self.pub_to = self.create_publisher(Header, "/orthosis/toe_off", EVENT_QOS)
+        self.pub_js = self.create_publisher(JointState, node_topic("/orthosis/joint_states"), SAMPLE_QOS)
+        self.pub_hs = self.create_publisher(Header, node_topic("/orthosis/heel_strike"), EVENT_QOS)
+        self.pub_to = self.create_publisher(Header, node_topic("/orthosis/toe_off"), EVENT_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.diag_lock = threading.Lock()
-        self.create_subscription(JointState, "/orthosis/torque_command", self.on_command, SAMPLE_QOS)
-        self.create_service(Trigger, "/orthosis/stop", self.on_stop)
-        self.create_service(Trigger, "/orthosis/enable", self.on_enable)
-        self.create_service(SetBool, "/orthosis/set_transparent", self.on_set_transparent)
+        self.create_subscription(JointState, node_topic("/orthosis/torque_command"), self.on_command, SAMPLE_QOS)
+        self.create_service(Trigger, node_topic("/orthosis/stop"), self.on_stop)
+        self.create_service(Trigger, node_topic("/orthosis/enable"), self.on_enable)
+        self.create_service(SetBool, node_topic("/orthosis/set_transparent"), self.on_set_transparent)
         self.create_timer(1.0 / self.cfg.diagnostics_hz, self.publish_diag)
         self.malformed_commands = 0
         self._running = True

@@ -26,6 +26,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from gait_common.config import ConfigError
+from gait_common.messages import node_topic
 from gait_common.node_runtime import declare_config, run_node
 
 from .layout import BagError
@@ -62,7 +63,8 @@ class SessionPlayer(Node):
             except (ImportError, AttributeError, ValueError):
                 self.get_logger().warning(f"{topic}: type {msgtype} not installed; not replayed")
                 continue
-            self.pubs[topic] = self.create_publisher(cls, topic, self._qos(topic))
+            # relative: a namespaced player replays into its namespace
+            self.pubs[topic] = self.create_publisher(cls, node_topic(topic), self._qos(topic))
         self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.cfg.publish_clock else None
         self.published = 0
         self._stop = threading.Event()

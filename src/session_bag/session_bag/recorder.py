@@ -40,6 +40,7 @@ CONTRACT: tuple[TopicSpec, ...] = (
     TopicSpec("/orthosis/heel_strike", "std_msgs/msg/Header"),
     TopicSpec("/orthosis/toe_off", "std_msgs/msg/Header"),
     TopicSpec("/gait/phase", "sensor_msgs/msg/JointState"),
+    TopicSpec("/gait/stride", "diagnostic_msgs/msg/DiagnosticArray"),
     TopicSpec("/orthosis/torque_command", "sensor_msgs/msg/JointState"),
     TopicSpec("/impedance/reference", "sensor_msgs/msg/JointState"),
     TopicSpec("/impedance/gain", "std_msgs/msg/Float64"),

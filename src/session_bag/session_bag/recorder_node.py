@@ -23,6 +23,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from gait_common.config import ConfigError
 from gait_common.lockstep import ProgressReporter
+from gait_common.messages import node_topic
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 
 from .layout import BagError, latched_qos, volatile_qos
@@ -148,7 +149,8 @@ class SessionRecorder(Node):
         def cb(data: bytes, topic: str = topic, msgtype: str = msgtype) -> None:
             self._on_message(topic, msgtype, data)
 
-        self._subs[topic] = self.create_subscription(cls, topic, cb, qos, raw=True)
+        # relative, so a namespaced recorder records its own graph (under the contract's names)
+        self._subs[topic] = self.create_subscription(cls, node_topic(topic), cb, qos, raw=True)
 
     def _ready(self) -> bool:
         """Matched with a publisher of each control-path topic it records (lock-step start-up:
@@ -186,8 +188,9 @@ class SessionRecorder(Node):
         types = dict(self.get_topic_names_and_types())
         still: list[TopicSpec] = []
         for spec in self._pending:
-            names = types.get(spec.topic)
-            pubs = self.get_publishers_info_by_topic(spec.topic) if names else []
+            resolved = self.resolve_topic_name(node_topic(spec.topic))  # with the namespace and remaps
+            names = types.get(resolved)
+            pubs = self.get_publishers_info_by_topic(resolved) if names else []
             if not names or not pubs:
                 still.append(spec)
                 continue

@@ -22,7 +22,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, String
 
 from gait_common.lockstep import PROGRESS_TOPIC, FollowerGate
-from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_values, multiarray_msg, stamp_ns, stamp_s
+from gait_common.messages import (
+    EVENT_QOS,
+    LATCHED_QOS,
+    SAMPLE_QOS,
+    joint_values,
+    multiarray_msg,
+    node_topic,
+    stamp_ns,
+    stamp_s,
+)
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.topic_layouts import TARGET_TOPIC, encode_target
 
@@ -49,17 +58,17 @@ class SessionManagerNode(Node):
         self.finished = False
         self.error = ""
 
-        self.pub_plan = self.create_publisher(String, "/session/plan", LATCHED_QOS)
-        self.pub_state = self.create_publisher(String, "/session/state", LATCHED_QOS)
-        self.pub_target = self.create_publisher(Float64MultiArray, TARGET_TOPIC, LATCHED_QOS)
+        self.pub_plan = self.create_publisher(String, node_topic("/session/plan"), LATCHED_QOS)
+        self.pub_state = self.create_publisher(String, node_topic("/session/state"), LATCHED_QOS)
+        self.pub_target = self.create_publisher(Float64MultiArray, node_topic(TARGET_TOPIC), LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "/orthosis/joint_states", self.on_joint_states, SAMPLE_QOS)
-        self.create_subscription(Header, "/orthosis/heel_strike", self.on_heel_strike, EVENT_QOS)
+        self.create_subscription(JointState, node_topic("/orthosis/joint_states"), self.on_joint_states, SAMPLE_QOS)
+        self.create_subscription(Header, node_topic("/orthosis/heel_strike"), self.on_heel_strike, EVENT_QOS)
         # The end of the session waits for the followers (the recorder) to have handled the last
         # sample: the nodes are stopped right after the manager exits, and what a stopped
         # publisher had not yet delivered would be missing from the bag.
         self.followers = FollowerGate([f.strip() for f in self.cfg.followers.split(",") if f.strip()], 0.0)
-        self.create_subscription(Header, PROGRESS_TOPIC, self.followers.on_progress, EVENT_QOS)
+        self.create_subscription(Header, node_topic(PROGRESS_TOPIC), self.followers.on_progress, EVENT_QOS)
         self.last_sample_ns = -1
         self.done_since: float | None = None
         self.pub_plan.publish(String(data=self.plan.to_json()))
