@@ -41,25 +41,40 @@ fi
 
 py="$(pick_python)"
 start=$(date +%s)
-echo "setup_venv: creating $venv with $("$py" --version 2>&1)" >&2
-[ -x "$venv/bin/python" ] || "$py" -m venv --clear "$venv"
+# What pip and setuptools say (pages of deprecation warnings on a good day) goes to this log, shown
+# only when a step fails; a good setup prints three lines.
+log="$root/.venv.setup.log"
+: > "$log"
+step() {  # step DESCRIPTION COMMAND...: run it into the log; on failure show the log's tail and stop
+    local what="$1"; shift
+    echo "== $what: $*" >> "$log"
+    if ! "$@" >> "$log" 2>&1; then
+        echo "setup_venv: $what failed; the last lines of its output:" >&2
+        tail -n 40 "$log" | sed 's/^/  /' >&2
+        echo "setup_venv: full output in $log" >&2
+        exit 1
+    fi
+}
+echo "setup_venv: creating $venv with $("$py" --version 2>&1) (pip output: $log)" >&2
+[ -x "$venv/bin/python" ] || step "creating the venv" "$py" -m venv --clear "$venv"
 pip=("$venv/bin/python" -m pip --disable-pip-version-check -q)
-"${pip[@]}" install --upgrade pip 2>&1 | grep -v '^WARNING: Location' || true
+step "upgrading pip" "${pip[@]}" install --upgrade pip
 cons=(-c "$root/constraints.txt")
 if "$venv/bin/python" -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 10) else 1)'; then
     # numpy/scipy pins need >= 3.11; on 3.10 let pip choose compatible versions.
     echo "setup_venv: Python 3.10: installing without constraints.txt" >&2
     cons=()
 fi
-"${pip[@]}" install -r "$root/requirements.txt" "${cons[@]}" 2>&1 | grep -v '^WARNING: Location' || true
+step "installing requirements.txt" "${pip[@]}" install -r "$root/requirements.txt" "${cons[@]}"
 editables=()
 for pkg in "$root"/src/*/; do
     [ -f "$pkg/setup.py" ] && editables+=(-e "$pkg")
 done
 # compat mode puts src/<pkg> on sys.path (a .pth file), so the real package wins over a
 # same-named tests/<pkg>/ directory that pytest's rootdir makes importable as a namespace.
-"${pip[@]}" install --no-deps --config-settings editable_mode=compat "${editables[@]}" 2>&1 | grep -v -E '^WARNING: Location|BuildBackendWarning|^ *!!|^ *\*+|Please be careful|name as your package|with strategy|^ *$' || true
-"$venv/bin/python" -c 'import rclpy, numpy, scipy, rosbags, yaml' || { echo "setup_venv: import check failed" >&2; exit 1; }
+step "installing the workspace packages" "${pip[@]}" install --no-deps --config-settings editable_mode=compat \
+    "${editables[@]}"
+step "checking the imports" "$venv/bin/python" -c 'import rclpy, numpy, scipy, rosbags, yaml'
 echo "$want" > "$stamp"
 "$venv/bin/python" "$root/scripts/compile_cores.py" --auto
 echo "setup_venv: done in $(( $(date +%s) - start )) s, $(du -sh "$venv" | cut -f1)" >&2

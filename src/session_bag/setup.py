@@ -9,6 +9,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        # the parameter files of config/ (symlinks to the workspace's), as share/<pkg>/config for colcon users
+        ("share/" + package_name + "/config", ["config/session.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

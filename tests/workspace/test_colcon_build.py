@@ -25,6 +25,21 @@ def console_scripts(pkg: str) -> list[str]:
     return re.findall(r'^\s*"([A-Za-z0-9_\-]+)\s*=\s*[\w\.]+:\w+"', text, flags=re.M)
 
 
+def config_files(pkg: str) -> list[str]:
+    """The parameter files a package installs to share/<pkg>/config (its setup.py's data_files)."""
+    return sorted(re.findall(r'"config/([\w.]+\.yaml)"', (ROOT / "src" / pkg / "setup.py").read_text()))
+
+
+def test_every_params_file_is_installed_by_a_package_that_reads_it():
+    installed = {f for pkg in PACKAGES for f in config_files(pkg)}
+    assert installed == {p.name for p in (ROOT / "config").glob("*.yaml")}
+    for pkg in PACKAGES:
+        for f in config_files(pkg):
+            link = ROOT / "src" / pkg / "config" / f
+            # a symlink to the workspace's file, so there is one copy to edit
+            assert link.is_symlink() and link.resolve() == (ROOT / "config" / f).resolve(), link
+
+
 def test_every_package_is_ament_python_with_license():
     assert {"gait_phase", "pi2aan_controller", "safe_orthosis_driver", "orthosis_sim", "training_session",
             "session_bag", "session_analysis", "insilico_study"} <= set(PACKAGES)
@@ -54,6 +69,10 @@ def test_colcon_build_installs_every_executable(tmp_path):
     assert res.returncode == 0, res.stdout[-4000:] + res.stderr[-4000:]
     for pkg in PACKAGES:
         assert (tmp_path / "install" / pkg / "share" / pkg / "package.xml").exists(), pkg
+        for f in config_files(pkg):
+            installed = tmp_path / "install" / pkg / "share" / pkg / "config" / f
+            assert installed.is_file(), f"{pkg}: config/{f} not installed to share/{pkg}/config"
+            assert installed.read_bytes() == (ROOT / "config" / f).read_bytes(), installed
         for exe in console_scripts(pkg):
             path = tmp_path / "install" / pkg / "lib" / pkg / exe
             assert path.exists(), f"{pkg}: {exe} not installed under install/{pkg}/lib/{pkg}/"

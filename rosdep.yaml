@@ -1,0 +1,19 @@
+# rosdep keys of the Python packages this workspace needs that no Debian/Ubuntu package provides
+# (package.xml names them with the rosdep convention "<name>-pip"). Add this file as a rosdep source:
+#   echo "yaml file://$PWD/rosdep.yaml" | sudo tee /etc/ros/rosdep/sources.list.d/50-pi2aan.list
+#   rosdep update && rosdep install --from-paths src -y
+# The apt keys (python3-numpy, python3-zstandard, ...) are rosdep's own.
+python3-mcap-pip:
+  debian:
+    pip:
+      packages: [mcap]
+  ubuntu:
+    pip:
+      packages: [mcap]
+python3-rosbags-pip:
+  debian:
+    pip:
+      packages: [rosbags]
+  ubuntu:
+    pip:
+      packages: [rosbags]

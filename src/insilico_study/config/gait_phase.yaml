@@ -1,0 +1,1 @@
+../../../config/gait_phase.yaml

@@ -1,0 +1,1 @@
+../../../config/orthosis_sim.yaml

@@ -1,0 +1,1 @@
+../../../config/pi2aan.yaml
