@@ -112,7 +112,8 @@ stop_all() {
     for i in "${!pids[@]}"; do kill -KILL "${pids[$i]}" 2>/dev/null || true; done
 }
 trap 'stop_all' EXIT
-trap 'echo "run_session: interrupted, stopping every node" >&2; exit 130' INT TERM
+trap 'echo "run_session: interrupted, stopping every node" >&2; exit 130' INT
+trap 'echo "run_session: terminated, stopping every node" >&2; exit 143' TERM  # docs/cli.md
 
 if [ "$plant" = sim ]; then
     start_node orthosis_sim orthosis_sim_node "$cfg/orthosis_sim.yaml" rt

@@ -75,4 +75,9 @@ def test_whatif_refuses_a_bad_variant_in_one_line(bag, tmp_path, capsys):
 
     assert main([str(bag), "--out", str(tmp_path / "wi"), "--set", "sigma=-1.0"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: ") and "sigma" in err and err.strip().count("\n") == 0
+    assert err.startswith("pi2aan-whatif: --set sigma=-1.0: ") and err.strip().count("\n") == 0, err
+    # an unknown name: one line naming it (it was a Python TypeError), before the bag is read
+    assert main([str(tmp_path / "no_bag"), "--out", str(tmp_path / "wi"), "--set", "bogus=1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pi2aan-whatif: --set bogus=1: unknown learner parameter 'bogus'; expected one of ")
+    assert "sigma" in err and err.strip().count("\n") == 0, err

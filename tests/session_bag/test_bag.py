@@ -115,7 +115,7 @@ def test_recover_command_line(tmp_path):
     assert "messages" in out.stdout
     out = subprocess.run([executable("pi2aan-bag-recover"), str(tmp_path / "nothing")], capture_output=True, text=True,
                          timeout=60)
-    assert out.returncode == 1 and "nothing" in out.stderr and "Traceback" not in out.stderr
+    assert out.returncode == 2 and "nothing" in out.stderr and "Traceback" not in out.stderr  # docs/cli.md
 
 
 def test_writer_refuses_to_overwrite(tmp_path):
@@ -170,13 +170,15 @@ def test_analyze_cli_bad_bag_is_one_line_not_a_traceback(tmp_path, capsys):
 
     bags = _bad_bags(tmp_path)
     for kind, bag in bags.items():  # in-process: the same main() as the console script
-        assert main([str(bag), "--out", str(tmp_path / "out")]) == 2, kind
+        # docs/cli.md: no bag directory at all is a usage error (2); one that cannot be read fails (1)
+        want = 2 if kind in ("missing", "file") else 1
+        assert main([str(bag), "--out", str(tmp_path / "out")]) == want, kind
         err = capsys.readouterr().err
-        assert err.startswith("error: ") and str(bag) in err and err.strip().count("\n") == 0, (kind, err)
+        assert err.startswith("pi2aan-analyze: ") and str(bag) in err and err.strip().count("\n") == 0, (kind, err)
     for kind in ("truncated", "foreign"):  # and as the installed console script
         out = subprocess.run([executable("pi2aan-analyze"), str(bags[kind]), "--out", str(tmp_path / "out")],
                              capture_output=True, text=True, timeout=120)
-        assert (out.returncode == 2 and "Traceback" not in out.stderr
+        assert (out.returncode == 1 and "Traceback" not in out.stderr
                 and str(bags[kind]) in out.stderr), (kind, out.stderr)
 
 

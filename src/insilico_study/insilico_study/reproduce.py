@@ -26,7 +26,6 @@ the estimated phase in the closed loop, and the error they put under J.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -35,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from gait_common.cli import ArgumentParser
 from training_session.protocol import make_plan
 
 from .closed_loop import load_closed_loop_config
@@ -157,23 +157,17 @@ def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper",
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="pi2aan-reproduce", description=__doc__.split("\n")[0])
-    ap.add_argument("--subjects", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--profile", default="paper", choices=("short", "paper"))
-    ap.add_argument("--workers", type=int, default=None, help="parallel processes (default: one per core)")
-    ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files")
-    ap.add_argument("--out", required=True)
-    a = ap.parse_args(argv)
-    if a.subjects < 1:
-        ap.error(f"--subjects must be >= 1, not {a.subjects}")
-    try:
+    from .study import _checked, _common_options, _run
+
+    ap = ArgumentParser(prog="pi2aan-reproduce", description=__doc__.split("\n")[0])
+    _common_options(ap, "paper")
+    a = _checked(ap, argv)
+
+    def body() -> None:
         reproduce(a.subjects, a.seed, a.out, a.profile, a.workers, a.config)
-    except (FileExistsError, ValueError) as exc:
-        print(f"pi2aan-reproduce: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"pi2aan-reproduce: {Path(a.out) / 'reproduction.md'}")
-    return 0
+        print(f"pi2aan-reproduce: {Path(a.out) / 'reproduction.md'}")
+
+    return _run("pi2aan-reproduce", body)
 
 
 if __name__ == "__main__":

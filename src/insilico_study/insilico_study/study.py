@@ -20,11 +20,14 @@ import os
 import sys
 import time
 from dataclasses import dataclass
+from multiprocessing import TimeoutError as MpTimeout
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from gait_common.cli import ArgumentParser, Failed, run_main
 
 from .closed_loop import ClosedLoop, load_closed_loop_config
 
@@ -56,6 +59,27 @@ class SubjectJob:
     subject_index: int
     learner: str
     overrides: dict[str, dict] | None = None
+
+
+#: (simulated seconds done, seconds planned) per subject, shared with the parent for its progress
+#: (a multiprocessing array in a worker, a list in process; None: no one is watching)
+_PROGRESS: Any = None
+PROGRESS_EVERY = 500  # samples (5 simulated s at 100 Hz) between two reports of a subject
+
+
+def _init_worker(progress: Any) -> None:
+    """A worker: Ctrl-C is the parent's to handle (it stops the pool); report progress into ``progress``."""
+    import signal
+
+    global _PROGRESS
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _PROGRESS = progress
+
+
+def _report(subject: int, done_s: float, total_s: float) -> None:
+    if _PROGRESS is not None:
+        _PROGRESS[2 * subject] = done_s
+        _PROGRESS[2 * subject + 1] = total_s
 
 
 def record_subject(job: SubjectJob) -> dict[str, Any]:
@@ -115,12 +139,15 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
         last_bout: Any = False  # no bout seen yet (None is the rest)
         target_written = False
         rate = cfg.sim.sample_rate_hz
+        plan_s = loop.plan.end
         events = loop.events
         n_T, tau_T, g2_T = 0, 0.0, 0.0  # samples, Σ|τ| and Σg² in the T sessions
 
         def on_sample(k, s, ps, cmd, bout) -> None:
             nonlocal written_events, last_bout, target_written, n_T, tau_T, g2_T
             ns = sample_stamp_ns(k, rate)  # = loop.stamp_ns(k)
+            if k % PROGRESS_EVERY == 0:
+                _report(job.subject_index, k / rate, plan_s)
             if bout is not last_bout:
                 last_bout = bout
                 write("/session/state", String(data=bout.label if bout is not None else "rest"), ns)
@@ -154,6 +181,7 @@ def record_subject(job: SubjectJob) -> dict[str, Any]:
         loop.on_sample = on_sample
         loop.run()
         flush()
+        _report(job.subject_index, plan_s, plan_s)
     n_t = max(n_T, 1)
     from session_analysis.session_data import load_session
     from session_analysis.statistics import analyse_session
@@ -182,15 +210,37 @@ def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: 
     workers = max(1, min(workers or os.cpu_count() or 1, subjects))
     t0 = time.perf_counter()
     results = []
+    bar = StudyProgress(subjects, t0) if progress else None
+    global _PROGRESS
     if workers == 1:
-        for j in jobs:
-            results.append(record_subject(j))
-            _progress(progress, len(results), subjects, t0)
+        class Live(list):  # in process: each report of the running subject redraws the progress
+            def __setitem__(self, i: Any, v: Any) -> None:
+                super().__setitem__(i, v)
+                if bar and i % 2 == 1:
+                    bar.update(self, len(results))
+
+        _PROGRESS = Live([0.0] * (2 * subjects))
+        try:
+            for j in jobs:
+                results.append(record_subject(j))
+                if bar:
+                    bar.update(_PROGRESS, len(results))
+        finally:
+            _PROGRESS = None
     else:
-        with get_context("spawn").Pool(workers) as pool:
-            for r in pool.imap_unordered(record_subject, jobs):
-                results.append(r)
-                _progress(progress, len(results), subjects, t0)
+        ctx = get_context("spawn")
+        shared = ctx.Array("d", 2 * subjects, lock=False)
+        with ctx.Pool(workers, initializer=_init_worker, initargs=(shared,)) as pool:
+            pending = pool.imap_unordered(record_subject, jobs)
+            while len(results) < subjects:
+                try:
+                    results.append(pending.next(timeout=0.5))
+                except MpTimeout:
+                    pass
+                if bar:
+                    bar.update(shared, len(results))
+    if bar:
+        bar.close()
     wall = time.perf_counter() - t0
     results.sort(key=lambda r: r["subject"])
     summary = write_results([r.pop("result") for r in results], out, figures=figures)
@@ -263,53 +313,107 @@ def _fmt(x: Any) -> str:
     return str(x)
 
 
-def _progress(on: bool, done: int, total: int, t0: float) -> None:
-    if on:
-        bar = "#" * int(30 * done / total)
-        print(f"\r[{bar:<30}] {done}/{total} subjects, {time.perf_counter() - t0:.0f} s",
-              end="\n" if done == total else "", file=sys.stderr, flush=True)
+class StudyProgress:
+    """The study's progress: simulated seconds of all subjects together, advancing within each
+    subject. On a terminal one bar rewritten in place; otherwise a line per finished subject and
+    per tenth of the study (gait_common.progress: no ``\r`` in a log)."""
+
+    def __init__(self, subjects: int, t0: float, stream: Any = None) -> None:
+        from gait_common.progress import ProgressLine
+
+        self.out = ProgressLine(stream if stream is not None else sys.stderr)
+        self.subjects, self.t0 = subjects, t0
+        self.finished = 0
+        self.tenths = 0
+
+    def update(self, shared: Any, finished: int) -> None:
+        done = sum(shared[0::2])
+        planned = [x for x in shared[1::2] if x > 0.0]
+        # subjects not started yet are assumed as long as those that have (one protocol for all)
+        total = (sum(planned) / len(planned)) * self.subjects if planned else 0.0
+        frac = min(1.0, done / total) if total > 0.0 else 0.0
+        wall = time.perf_counter() - self.t0
+        text = (f"pi2aan-study: [{'#' * int(30 * frac):<30}] {100 * frac:3.0f} %, {finished}/{self.subjects} "
+                f"subjects, {done:.0f}/{total:.0f} simulated s, {wall:.0f} s")
+        if finished > self.finished:
+            self.finished = finished
+            self.out.line(f"pi2aan-study: {finished}/{self.subjects} subjects done, {wall:.0f} s")
+        if not self.out.tty and int(10 * frac) > self.tenths:
+            self.tenths = int(10 * frac)
+            self.out.line(text)
+        self.out.status(text)
+
+    def close(self) -> None:
+        self.out.close()
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="pi2aan-study", description=__doc__.split("\n")[0])
-    ap.add_argument("--learner", default="pi2aan", choices=("pi2aan", "stride_level", "ilc", "fixed", "none"))
-    ap.add_argument("--subjects", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--profile", default="short", choices=("short", "paper"))
+def _common_options(ap: argparse.ArgumentParser, profile: str) -> None:
+    ap.add_argument("--subjects", type=int, default=10, help="number of simulated subjects (default: 10)")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the population and of each subject (default: 1)")
+    ap.add_argument("--profile", default=profile, choices=("short", "paper"),
+                    help=f"protocol: 'short' (11.7 simulated min) or 'paper' (Sec. III-C) (default: {profile})")
     ap.add_argument("--workers", type=int, default=None, help="parallel processes (default: one per core)")
-    ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files")
-    ap.add_argument("--population", default="default", choices=("default", "non-learner"),
-                    help="the drawn subjects, or the same subjects with every learning rate zero (a control)")
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files (default: config/)")
+    ap.add_argument("--out", required=True, metavar="DIR", help="output folder (must not hold a study already)")
+
+
+def _checked(ap: argparse.ArgumentParser, argv: list[str] | None) -> argparse.Namespace:
+    """Parse, and refuse what can be known wrong before any subject runs (exit 2)."""
     a = ap.parse_args(argv)
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
+    if a.workers is not None and a.workers < 1:
+        ap.error(f"--workers must be >= 1, not {a.workers}")
+    if not Path(a.config).is_dir():
+        ap.error(f"--config {a.config}: no such folder; expected the folder of the ROS 2 parameter files")
+    return a
+
+
+def _run(prog: str, body: Any) -> int:
+    """The exit-code convention (docs/cli.md): a folder in the way or a bad configuration is a usage
+    error (2); a subject whose run fails fails the study (1)."""
+    from gait_common.config import ConfigError
+
+    def guarded() -> int | None:
+        try:
+            return body()
+        except FileExistsError as exc:
+            raise ConfigError(f"--out: {exc}") from None
+        except ConfigError:
+            raise
+        except (ValueError, RuntimeError, OSError) as exc:
+            raise Failed(f"the study failed: {type(exc).__name__}: {exc}") from exc
+
+    return run_main(prog, guarded)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = ArgumentParser(prog="pi2aan-study", description=__doc__.split("\n")[0])
+    ap.add_argument("--learner", default="pi2aan", choices=("pi2aan", "stride_level", "ilc", "fixed", "none"),
+                    help="learner driving the landscape (default: pi2aan; docs/study.md)")
+    _common_options(ap, "short")
+    ap.add_argument("--population", default="default", choices=("default", "non-learner"),
+                    help="the drawn subjects, or the same subjects with every learning rate zero (a control)")
+    a = _checked(ap, argv)
     over = {"sim": {"population_kind": a.population}}
-    try:
+
+    def body() -> None:
         run_study(a.learner, a.subjects, a.seed, a.out, a.profile, a.workers, a.config, over)
-    except (FileExistsError, ValueError) as exc:
-        print(f"pi2aan-study: error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+
+    return _run("pi2aan-study", body)
 
 
 def compare_main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="pi2aan-compare",
-                                 description="PI²-AAN against the alternatives on the same simulated subjects")
-    ap.add_argument("--subjects", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--profile", default="short", choices=("short", "paper"))
-    ap.add_argument("--workers", type=int, default=None)
-    ap.add_argument("--config", default=str(ROOT_CONFIG))
-    ap.add_argument("--out", required=True)
-    a = ap.parse_args(argv)
-    try:
+    ap = ArgumentParser(prog="pi2aan-compare",
+                        description="PI²-AAN against the alternatives on the same simulated subjects")
+    _common_options(ap, "short")
+    a = _checked(ap, argv)
+
+    def body() -> None:
         compare_learners(a.subjects, a.seed, a.out, a.profile, a.workers, a.config)
-    except (FileExistsError, ValueError) as exc:
-        print(f"pi2aan-compare: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"pi2aan-compare: {Path(a.out) / 'comparison.md'}")
-    return 0
+        print(f"pi2aan-compare: {Path(a.out) / 'comparison.md'}")
+
+    return _run("pi2aan-compare", body)
 
 
 if __name__ == "__main__":

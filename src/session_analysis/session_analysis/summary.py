@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -126,7 +125,10 @@ def write_results(results: Sequence[SessionResult], out: str | Path, figures: bo
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
+    from gait_common.cli import ArgumentParser, Failed, run_main
+    from gait_common.config import ConfigError
+
+    ap = ArgumentParser(
         prog="pi2aan-analyze",
         description="Analyse recorded PI²-AAN sessions (one bag per subject): RMS errors per walking bout, "
         "J, g and modes over the T sessions, intervention on-time, regression slopes B1/B2, t-tests of PT "
@@ -134,19 +136,23 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directory of one session")
     ap.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ap.add_argument("--no-figures", action="store_true", help="skip the figures (PNG and SVG)")
     args = ap.parse_args(argv)
-    try:
-        summary = analyse(args.bags, args.out, figures=not args.no_figures)
-    except BagError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"error: {exc.filename or args.out}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
-    print(f"{len(args.bags)} bag(s) analysed; wrote {Path(args.out) / 'summary.json'}, report.md, "
-          f"{', '.join(summary['figures'])}")
-    return 0
+
+    def body() -> None:
+        for b in args.bags:  # a usage error (2), found before any work; a bag that cannot be read fails (1)
+            if not Path(b).is_dir():
+                raise ConfigError(f"{b}: no such bag directory; expected a rosbag2 bag (metadata.yaml + .mcap)")
+        try:
+            summary = analyse(args.bags, args.out, figures=not args.no_figures)
+        except BagError as exc:
+            raise Failed(str(exc)) from None
+        except OSError as exc:
+            raise Failed(f"{exc.filename or args.out}: {exc.strerror or exc}") from None
+        print(f"{len(args.bags)} bag(s) analysed; wrote {Path(args.out) / 'summary.json'}, report.md, "
+              f"{', '.join(summary['figures'])}")
+
+    return run_main("pi2aan-analyze", body)
 
 
 if __name__ == "__main__":

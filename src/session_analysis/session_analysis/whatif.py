@@ -15,7 +15,6 @@ the online run only approximately (the online learner segments strides by the es
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from collections.abc import Sequence
@@ -96,12 +95,24 @@ def relearn(data, cfg, seed: int, name: str = "", changes: dict[str, Any] | None
 
 
 def _parse_changes(text: str) -> dict[str, Any]:
+    """NAME=VALUE[,NAME=VALUE...] of learner parameters; an unknown name or a bad value raises
+    ConfigError naming it (before any bag is read)."""
+    from gait_common.config import ConfigError
+    from pi2aan_controller.config import PI2AANConfig
+
+    known = PI2AANConfig.describe()
     out: dict[str, Any] = {}
     for item in [x for x in text.split(",") if x.strip()]:
         if "=" not in item:
-            raise ValueError(f"--set {text!r}: expected NAME=VALUE[,NAME=VALUE...]")
+            raise ConfigError(f"--set {text}: expected NAME=VALUE[,NAME=VALUE...]")
         k, v = item.split("=", 1)
-        out[k.strip()] = yaml.safe_load(v)
+        k = k.strip()
+        if k not in known:
+            raise ConfigError(f"--set {text}: unknown learner parameter '{k}'; expected one of {', '.join(known)}")
+        try:
+            out[k] = yaml.safe_load(v)
+        except yaml.YAMLError:
+            raise ConfigError(f"--set {text}: '{k}' = {v!r} is not a value") from None
     return out
 
 
@@ -113,14 +124,17 @@ def whatif(bag: str | Path, variants: Sequence[dict[str, Any]], params_file: str
 
     base = PI2AANConfig.from_params_file(params_file, "pi2aan_learner") if params_file else PI2AANConfig()
     seed = base.seed if seed is None else seed
+    configs = []  # every variant checked before the bag is read
+    for ch in variants:
+        try:
+            configs.append((ch, base.replace(**ch)))
+        except (ConfigError, TypeError) as exc:
+            text = ",".join(f"{k}={v}" for k, v in ch.items())
+            raise ConfigError(f"--set {text}: {exc}") from None
     data = load_session(bag)
     recorded = analyse_session(data)
     runs = [relearn(data, base, seed, "as recorded", {})]
-    for ch in variants:
-        try:
-            cfg = base.replace(**ch)
-        except (ConfigError, TypeError) as exc:
-            raise ConfigError(f"what-if variant {ch}: {exc}") from None
+    for ch, cfg in configs:
         runs.append(relearn(data, cfg, seed, ", ".join(f"{k}={v}" for k, v in ch.items()), ch))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -181,29 +195,35 @@ def _figure(runs: Sequence[WhatIfRun], recorded, path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
+    from gait_common.cli import ArgumentParser, Failed, run_main
+
+    ap = ArgumentParser(
         prog="pi2aan-whatif",
         description="Re-run the learner offline over a recorded session's strides with other parameters and "
         "compare the landscapes it would have produced. " + LIMITS,
     )
-    ap.add_argument("bag", metavar="BAG")
-    ap.add_argument("--out", required=True, metavar="DIR")
+    ap.add_argument("bag", metavar="BAG", help="rosbag2 bag directory of one recorded session")
+    ap.add_argument("--out", required=True, metavar="DIR", help="output directory (whatif.json, .md, .png)")
     ap.add_argument("--params-file", default=None, help="the learner's parameter file of the session (pi2aan_learner:)")
     ap.add_argument("--seed", type=int, default=None, help="learner seed (default: the file's)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE[,NAME=VALUE]",
                     help="one variant (repeat for several), e.g. --set sigma=0.06 --set K=8,M=2")
     args = ap.parse_args(argv)
-    from gait_common.config import ConfigError
 
-    try:
+    def body() -> None:
         variants = [_parse_changes(s) for s in args.set]
-        result = whatif(args.bag, variants, args.params_file, args.seed, args.out)
-    except (BagError, ConfigError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"{len(result['runs'])} run(s) over {args.bag}; "
-          f"wrote {Path(args.out) / 'whatif.json'}, whatif.md, whatif.png")
-    return 0
+        if not Path(args.bag).is_dir():
+            from gait_common.config import ConfigError
+
+            raise ConfigError(f"{args.bag}: no such bag directory; expected a rosbag2 bag (metadata.yaml + .mcap)")
+        try:
+            result = whatif(args.bag, variants, args.params_file, args.seed, args.out)
+        except BagError as exc:
+            raise Failed(str(exc)) from None
+        print(f"{len(result['runs'])} run(s) over {args.bag}; "
+              f"wrote {Path(args.out) / 'whatif.json'}, whatif.md, whatif.png")
+
+    return run_main("pi2aan-whatif", body)
 
 
 if __name__ == "__main__":

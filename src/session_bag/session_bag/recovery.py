@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 import re
 import sys
@@ -179,20 +178,31 @@ def recover(path: str | Path) -> RecoverReport:
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``pi2aan-bag-recover BAG...``."""
-    ap = argparse.ArgumentParser(
+    from gait_common.cli import ArgumentParser, run_main
+
+    ap = ArgumentParser(
         prog="pi2aan-bag-recover",
         description="Make a bag whose recorder was killed whole again: keep the complete chunks of a "
         "truncated MCAP file and rebuild metadata.yaml from the files on disk.",
     )
     ap.add_argument("bags", nargs="+", metavar="BAG", help="bag directory")
     args = ap.parse_args(argv)
-    code = 0
-    for b in args.bags:
-        try:
-            print(recover(b).text())
-        except BagError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            code = 1
-    return code
+
+    def body() -> int:  # docs/cli.md: 2 for a path that is no directory, 1 when a bag could not be made whole
+        from gait_common.config import ConfigError
+
+        for b in args.bags:
+            if not Path(b).is_dir():
+                raise ConfigError(f"{b}: no such bag directory; expected a rosbag2 bag (metadata.yaml + .mcap)")
+        code = 0
+        for b in args.bags:
+            try:
+                print(recover(b).text())
+            except BagError as exc:
+                print(f"pi2aan-bag-recover: {exc}", file=sys.stderr)
+                code = 1
+        return code
+
+    return run_main("pi2aan-bag-recover", body)
 
 
