@@ -93,6 +93,8 @@ start_node() {
     [ "${4:-}" = rt ] && prio=$rt
     if ! have_exe "$pkg" "$exe"; then missing+=("$pkg/$exe"); return 0; fi
     local args=(--ros-args --params-file "$params" --params-file "$overlay")
+    # the session manager's progress (a line per bout; a live status on a terminal) to our stdout
+    [ "$exe" = session_manager ] && export PI2AAN_PROGRESS="/proc/$$/fd/1"
     if command -v ros2 >/dev/null 2>&1; then
         PI2AAN_RT_PRIORITY=$prio ros2 run "$pkg" "$exe" "${args[@]}" >"$logs/$exe.log" 2>&1 &
     else

@@ -7,10 +7,15 @@ bout on `/session/state`, derives the subject's target from the last minute of B
 `/session/target_trajectory` during the break before T-1, and exits 0 when the plan is over
 (./run_session.sh then stops the graph). In lock-step (`use_sim_time:=true`) the plan starts at
 t = 0 of the simulator's clock; in real time `start_delay_s` after the manager starts.
+
+Progress (training_session.progress, docs/cli.md): one line per walking bout and, on a terminal, a
+live status line, written to the file named by the environment variable PI2AAN_PROGRESS
+(./run_session.sh: its own stdout) or else to stdout.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -19,7 +24,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, Header, String
+from std_msgs.msg import Float64, Float64MultiArray, Header, String
 
 from gait_common.lockstep import PROGRESS_TOPIC, FollowerGate
 from gait_common.messages import (
@@ -33,8 +38,10 @@ from gait_common.messages import (
     stamp_s,
 )
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.progress import ProgressLine
 from gait_common.topic_layouts import TARGET_TOPIC, encode_target
 
+from .progress import SessionProgress
 from .protocol import PROFILES, ProfileConfig, SessionConfig
 from .timeline import SessionTimeline
 
@@ -42,6 +49,18 @@ USAGE = """usage: session_manager [--ros-args --params-file config/session.yaml 
 
 Runs BSLN, T-1..T-4 and PT-1..PT-3 (Sec. III-C) and publishes /session/plan, /session/state and
 /session/target_trajectory. Exits 0 when the session is over."""
+
+
+def progress_stream():
+    """Where the progress goes: PI2AAN_PROGRESS (a path: a terminal, a file or /proc/<pid>/fd/1,
+    opened for appending, line-buffered), else stdout; stdout if the path cannot be opened."""
+    path = os.environ.get("PI2AAN_PROGRESS", "")
+    if path:
+        try:
+            return open(path, "a", buffering=1, encoding="utf-8")
+        except OSError as exc:
+            print(f"session_manager: PI2AAN_PROGRESS={path}: {exc.strerror}; progress goes to stdout", file=sys.stderr)
+    return sys.stdout
 
 
 class SessionManagerNode(Node):
@@ -71,6 +90,11 @@ class SessionManagerNode(Node):
         self.create_subscription(Header, node_topic(PROGRESS_TOPIC), self.followers.on_progress, EVENT_QOS)
         self.last_sample_ns = -1
         self.done_since: float | None = None
+        self.progress = SessionProgress(self.plan, ProgressLine(progress_stream()))
+        self.create_subscription(Float64, node_topic("/pi2aan/epoch_cost"),
+                                 lambda m: self.progress.on_cost(self.now_s(), float(m.data)), SAMPLE_QOS)
+        self.create_subscription(String, node_topic("/pi2aan/mode"),
+                                 lambda m: self.progress.on_mode(self.now_s(), str(m.data)), LATCHED_QOS)
         self.pub_plan.publish(String(data=self.plan.to_json()))
         self.get_logger().info(
             f"profile {self.cfg.profile}: {len(self.plan.bouts)} bouts "
@@ -85,6 +109,7 @@ class SessionManagerNode(Node):
 
     def on_heel_strike(self, msg: Header) -> None:
         self.timeline.add_heel_strike(stamp_s(msg.stamp))
+        self.progress.on_heel_strike(stamp_s(msg.stamp))
 
     def on_joint_states(self, msg: JointState) -> None:
         try:
@@ -113,7 +138,10 @@ class SessionManagerNode(Node):
             self.state = state
             self.pub_state.publish(String(data=state))
             self.get_logger().info(f"t = {t:.1f} s: {state}")
+        if not self.finished:
+            self.progress.tick(t)
         if state == "done" and not self.finished:
+            self.progress.close(t)
             self.finished = True
             self.done_since = time.monotonic()
             # Let the latched "done" reach the recorder, and the followers catch up, before the end.
