@@ -117,6 +117,9 @@ trap 'stop_all' EXIT
 trap 'echo "run_session: interrupted, stopping every node" >&2; exit 130' INT
 trap 'echo "run_session: terminated, stopping every node" >&2; exit 143' TERM  # docs/cli.md
 
+# The session manager appends its progress to our stdout (PI2AAN_PROGRESS, start_node): where that is a
+# file, write to it in append mode too, or our lines would overwrite its lines.
+[ -f "/proc/$$/fd/1" ] && exec >>"/proc/$$/fd/1"
 if [ "$plant" = sim ]; then
     start_node orthosis_sim orthosis_sim_node "$cfg/orthosis_sim.yaml" rt
 else

@@ -1,8 +1,8 @@
 """./run_session.sh shows its progress: a line per walking bout, and a live status on a terminal only.
 
 A whole session on a shortened profile (a copy of config/ with a short `short` profile), once with
-stdout a pipe (as in a log or CI: bout lines, no carriage return) and once with stdout a terminal
-(a pseudo-terminal: the status line rewritten in place with simulated time, bout, J and mode).
+stdout a log file (bout lines among the script's own, no carriage return) and once with stdout a
+terminal (a pseudo-terminal: the status line rewritten in place with simulated time, bout, J, mode).
 """
 
 from __future__ import annotations
@@ -39,17 +39,21 @@ def bout_lines(text: str) -> list[str]:
     return [ln for ln in text.replace("\r", "\n").splitlines() if ln.startswith("session: ") and " done: " in ln]
 
 
-def test_piped_output_has_a_line_per_bout_and_no_carriage_return(tmp_path):
-    r = subprocess.run([str(ROOT / "run_session.sh"), "--config", str(short_config(tmp_path)),
-                        "--out", str(tmp_path / "bag")], capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert "\r" not in r.stdout
-    lines = bout_lines(r.stdout)
-    assert [ln.split()[1] for ln in lines] == WALKING, r.stdout
+def test_output_to_a_log_file_has_a_line_per_bout_and_no_carriage_return(tmp_path):
+    """stdout a regular file opened as `> log` does (no O_APPEND), shared by the script and the
+    session manager: every line of both, in order, none overwritten."""
+    log = tmp_path / "log"
+    with open(log, "w") as fh:
+        r = subprocess.run([str(ROOT / "run_session.sh"), "--config", str(short_config(tmp_path)),
+                            "--out", str(tmp_path / "bag")], stdout=fh, stderr=subprocess.PIPE, text=True, timeout=900)
+    out = log.read_text()
+    assert r.returncode == 0, out + r.stderr
+    assert "\r" not in out
+    lines = bout_lines(out)
+    assert [ln.split()[1] for ln in lines] == WALKING, out
     assert "strides" in lines[0] and "last J" in lines[1] and "intervention" in lines[1], lines
-    out = r.stdout
     assert out.index("started training_session/session_manager") < out.index(lines[0]) < out.index(
-        "run_session: session finished"), out
+        "run_session: session finished") < out.index("bag(s) analysed"), out
 
 
 def test_on_a_terminal_a_live_status_line(tmp_path):
