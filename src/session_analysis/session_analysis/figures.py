@@ -151,7 +151,7 @@ def fig7(results: Sequence, group, out: Path) -> Path:
     ax_on.bar(x, [group.on_time_mean[lab] for lab in t_labels], color="0.85", width=0.6, zorder=0,
               label="intervention on-time (right axis)")
     ax_on.set_ylabel("intervention on-time [%]")
-    ax_on.set_ylim(0, 100)
+    ax_on.set_ylim(0, 105)  # a fit at 100 % stays visible
     ax_a.set_zorder(ax_on.get_zorder() + 1)
     ax_a.patch.set_visible(False)
     P = max((len(g) for g in group.g_mean.values()), default=0)
