@@ -17,3 +17,17 @@ python3-rosbags-pip:
   ubuntu:
     pip:
       packages: [rosbags]
+python3-distributed-pip:
+  debian:
+    pip:
+      packages: [distributed]
+  ubuntu:
+    pip:
+      packages: [distributed]
+python3-dask-jobqueue-pip:
+  debian:
+    pip:
+      packages: [dask-jobqueue]
+  ubuntu:
+    pip:
+      packages: [dask-jobqueue]

@@ -12,7 +12,7 @@ setup(
         # the parameter files of config/ (symlinks to the workspace's), as share/<pkg>/config for colcon users
         ("share/" + package_name + "/config",
          ["config/driver.yaml", "config/gait_phase.yaml", "config/orthosis_sim.yaml", "config/pi2aan.yaml",
-          "config/session.yaml"]),
+          "config/session.yaml", "config/cluster_slurm.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -28,6 +28,7 @@ setup(
             "pi2aan-study = insilico_study.study:main",
             "pi2aan-compare = insilico_study.study:compare_main",
             "pi2aan-reproduce = insilico_study.reproduce:main",
+            "pi2aan-sweep = insilico_study.sweep:main",
         ],
     },
 )

@@ -36,23 +36,3 @@ def test_on_a_terminal_the_status_is_rewritten_in_place_and_cleared_for_a_line()
     p.line("BSLN done")
     p.close()
     assert out.getvalue() == "\rt = 10 s" + "\rt = 9 s " + "\r       \r" + "BSLN done\n"
-
-
-def test_study_progress_advances_within_a_subject_and_writes_no_cr_to_a_log():
-    from insilico_study.study import StudyProgress
-
-    out = io.StringIO()
-    bar = StudyProgress(2, 0.0, stream=out)
-    shared = [0.0] * 4
-    for done in range(0, 701, 35):  # subject 0 halfway through its 700 s, subject 1 not started
-        shared[0], shared[1] = done / 2, 700.0
-        bar.update(shared, 0)
-    shared[:] = [700.0, 700.0, 700.0, 700.0]
-    bar.update(shared, 2)
-    bar.close()
-    text = out.getvalue()
-    assert "\r" not in text
-    lines = text.splitlines()
-    # a tenth of the study passes within the first subject: lines before any subject is done
-    assert [ln for ln in lines if "0/2 subjects" in ln and "%" in ln], lines
-    assert "pi2aan-study: 2/2 subjects done" in text and "100 %" in lines[-1]

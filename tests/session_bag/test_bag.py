@@ -4,11 +4,13 @@ give one clear error naming the file."""
 from __future__ import annotations
 
 import shutil
+import struct
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rostest_utils import executable
@@ -115,7 +117,7 @@ def test_recover_command_line(tmp_path):
     assert "messages" in out.stdout
     out = subprocess.run([executable("pi2aan-bag-recover"), str(tmp_path / "nothing")], capture_output=True, text=True,
                          timeout=60)
-    assert out.returncode == 2 and "nothing" in out.stderr and "Traceback" not in out.stderr  # docs/cli.md
+    assert out.returncode == 2 and "nothing" in out.stderr and "Traceback" not in out.stderr  # docs/cli.md: usage
 
 
 def test_writer_refuses_to_overwrite(tmp_path):
@@ -135,6 +137,11 @@ def _bad_bags(tmp_path: Path) -> dict[str, Path]:
     f = trunc / "good_1.mcap"
     f.write_bytes(f.read_bytes()[:100])
     bags["truncated"] = trunc
+    cut8 = tmp_path / "cut8"
+    shutil.copytree(good, cut8)
+    f = cut8 / "good_1.mcap"
+    f.write_bytes(f.read_bytes()[:8])
+    bags["cut8"] = cut8
     corrupt = tmp_path / "corrupt"
     shutil.copytree(good, corrupt)
     f = corrupt / "good_0.mcap"
@@ -165,21 +172,29 @@ def test_bad_bags_raise_one_bag_error_naming_the_file(tmp_path):
         assert str(bag) in str(info.value), (kind, str(info.value))
 
 
+#: exit status of pi2aan-analyze per bad bag: 1 = a damaged bag (pi2aan-bag-recover's business), 2 = not a
+#: session bag at all (the shared convention: 1 = damaged/incomplete, 2 = bad input)
+_BAD_EXIT = {"truncated": 1, "corrupt": 1, "cut8": 1, "badmeta": 2, "empty": 2, "foreign": 2, "notabag": 2,
+             "file": 2, "missing": 2}
+
+
 def test_analyze_cli_bad_bag_is_one_line_not_a_traceback(tmp_path, capsys):
     from session_analysis.summary import main
 
     bags = _bad_bags(tmp_path)
     for kind, bag in bags.items():  # in-process: the same main() as the console script
-        # docs/cli.md: no bag directory at all is a usage error (2); one that cannot be read fails (1)
-        want = 2 if kind in ("missing", "file") else 1
-        assert main([str(bag), "--out", str(tmp_path / "out")]) == want, kind
+        assert main([str(bag), "--out", str(tmp_path / "out")]) == _BAD_EXIT[kind], kind
         err = capsys.readouterr().err
         assert err.startswith("pi2aan-analyze: ") and str(bag) in err and err.strip().count("\n") == 0, (kind, err)
-    for kind in ("truncated", "foreign"):  # and as the installed console script
+    for kind in ("truncated", "cut8", "foreign"):  # and as the installed console script
         out = subprocess.run([executable("pi2aan-analyze"), str(bags[kind]), "--out", str(tmp_path / "out")],
                              capture_output=True, text=True, timeout=120)
-        assert (out.returncode == 1 and "Traceback" not in out.stderr
+        assert (out.returncode == _BAD_EXIT[kind] and "Traceback" not in out.stderr
                 and str(bags[kind]) in out.stderr), (kind, out.stderr)
+    # a file cut to its 8-byte magic (issue 19, row 10): a clear line, not "TypeError: ord()"
+    out = subprocess.run([executable("pi2aan-analyze"), str(bags["cut8"]), "--out", str(tmp_path / "out")],
+                         capture_output=True, text=True, timeout=120)
+    assert "truncated" in out.stderr and "pi2aan-bag-recover" in out.stderr and "TypeError" not in out.stderr
 
 
 # ---- the fast JointState decoder equals rosbags' ------------------------------------------
@@ -333,3 +348,65 @@ def test_write_block_refuses_mismatched_rows(tmp_path):
             w.write_block("/x", "std_msgs/msg/Float64", np.array([1, 2]), np.zeros((3, 12), dtype=np.uint8))
         with pytest.raises(BagError, match="non-decreasing"):
             w.write_block("/x", "std_msgs/msg/Float64", np.array([2, 1]), np.zeros((2, 12), dtype=np.uint8))
+
+
+# ---- chunks of about a second, the rosbag2 record, QoS fixed once written ---------------------
+def test_chunks_hold_at_most_chunk_seconds_of_data_and_reach_the_file_when_closed(tmp_path):
+    """The SIGKILL bound of the writer: each chunk holds < chunk_seconds of data, and a closed
+    chunk is in the file (flushed) before the next message is taken, not at the file's close."""
+    from mcap.reader import make_reader
+
+    from session_bag.integrity import _chunk_at
+
+    bag = tmp_path / "c"
+    w = BagWriter(bag, chunk_seconds=1.0, fsync=False)
+    for i in range(350):  # 3.5 s at 100 Hz, one file (no time split by default)
+        w.write("/impedance/gain", "std_msgs/msg/Float64", int(i * 1e7), _float64(i))
+    (f,) = bag.glob("*.mcap")
+    data = f.read_bytes()  # while the writer is open: three complete chunks are on disk
+    pos, seen = 8, []
+    while pos + 9 <= len(data):  # the records on disk, one after another
+        op, length = struct.unpack_from("<BQ", data, pos)
+        if pos + 9 + length > len(data):
+            break
+        if op == 0x06:
+            ref = _chunk_at(data, pos, len(data))
+            seen.append((ref.start_ns, ref.end_ns))
+        pos += 9 + length
+    assert [(a // 10**6, b // 10**6) for a, b in seen] == [(0, 990), (1000, 1990), (2000, 2990)]
+    w.close()
+    with open(f, "rb") as fh:
+        summary = make_reader(fh, validate_crcs=True).get_summary()
+    spans = [(c.message_start_time, c.message_end_time) for c in summary.chunk_indexes]
+    assert len(spans) == 4 and all(b - a < 1_000_000_000 for a, b in spans)
+
+
+def test_every_file_has_a_rosbag2_record_that_rosbag2_can_read(tmp_path):
+    from mcap.reader import make_reader
+
+    bag = tmp_path / "r"
+    _write(bag, n=300, rate=100.0, split=1.0)
+    for f in sorted(bag.glob("*.mcap")):
+        with open(f, "rb") as fh:
+            (rec,) = [m for m in make_reader(fh).iter_metadata() if m.name == "rosbag2"]
+        meta = yaml.safe_load(rec.metadata["serialized_metadata"])
+        # the fields rosbag2's YAML decoder requires (rosbag2_storage/yaml.hpp, BagMetadata)
+        for key in ("version", "storage_identifier", "duration", "starting_time", "message_count",
+                    "topics_with_message_count", "compression_format", "compression_mode",
+                    "relative_file_paths", "files", "custom_data", "ros_distro"):
+            assert key in meta, key
+        assert meta["version"] == 9 and meta["ros_distro"] == "jazzy" and rec.metadata["ROS_DISTRO"] == "jazzy"
+        assert meta["relative_file_paths"][-1] == f.name  # the bag as of this file
+
+
+def test_qos_is_fixed_once_a_topic_is_written(tmp_path):
+    from session_bag.layout import latched_qos, volatile_qos
+
+    with BagWriter(tmp_path / "q", fsync=False) as w:
+        w.add_topic("/a", "std_msgs/msg/Float64")
+        assert w.set_qos("/a", [volatile_qos(depth=7)])  # nothing written yet: taken
+        w.write("/a", "std_msgs/msg/Float64", 0, _float64(1.0))
+        assert not w.set_qos("/a", [latched_qos()])  # written: a later QoS would hide messages from rosbags
+    with open_bag(tmp_path / "q") as r:
+        (q,) = r.qos("/a")
+        assert q.depth == 7 and q.durability.name == "VOLATILE" and r.message_count == 1

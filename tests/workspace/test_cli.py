@@ -51,10 +51,12 @@ def one_line(err: str) -> bool:
 @pytest.mark.parametrize("args, says", [
     (["pi2aan-study", "--out", "{tmp}/s", "--subjects", "0"], "--subjects must be >= 1, not 0"),
     (["pi2aan-study", "--out", "{tmp}/s", "--bogus"], "unrecognized arguments: --bogus"),
-    (["pi2aan-study", "--out", "{tmp}/s", "--config", "{tmp}/nowhere"], "--config {tmp}/nowhere: no such folder"),
-    (["pi2aan-compare", "--out", "{tmp}/c", "--workers", "0"], "--workers must be >= 1, not 0"),
+    (["pi2aan-study", "--out", "{tmp}/s", "--config", "{tmp}/nowhere"],
+     "{tmp}/nowhere/orthosis_sim.yaml does not exist"),
+    (["pi2aan-compare", "--out", "{tmp}/c", "--workers", "0"], "workers = 0: expected >= 1"),
+    (["pi2aan-sweep", "--out", "{tmp}/w", "--subjects", "0"], "--subjects must be >= 1, not 0"),
     (["pi2aan-reproduce", "--subjects", "2"], "the following arguments are required: --out"),
-    (["pi2aan-analyze", "{tmp}/no_bag", "--out", "{tmp}/a"], "{tmp}/no_bag: no such bag directory"),
+    (["pi2aan-analyze", "{tmp}/no_bag", "--out", "{tmp}/a"], "{tmp}/no_bag: no such bag"),
     (["pi2aan-bag-recover", "{tmp}/no_bag"], "{tmp}/no_bag: no such bag directory"),
     (["pi2aan-whatif", "{tmp}/no_bag", "--out", "{tmp}/w", "--set", "bogus=1"],
      "--set bogus=1: unknown learner parameter 'bogus'; expected one of "),
@@ -93,4 +95,5 @@ def test_a_stopped_study_exits_130_or_143(tmp_path, sig, code):
             proc.wait()
     assert proc.returncode == code, (proc.returncode, err)
     assert f"pi2aan-study: {'interrupted (SIGINT)' if code == 130 else 'stopped (SIGTERM)'}" in err, err
+    assert err.strip().splitlines()[-1].startswith("pi2aan-study: "), err
     assert "Traceback" not in err, err

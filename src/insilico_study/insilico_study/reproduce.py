@@ -34,12 +34,12 @@ from typing import Any
 
 import numpy as np
 
-from gait_common.cli import ArgumentParser
 from training_session.protocol import make_plan
 
 from .closed_loop import load_closed_loop_config
+from .engine import Engine, EngineSpec, make_engine
 from .phase_floor import measure_phase_floor
-from .study import ROOT_CONFIG, run_study
+from .study import ROOT_CONFIG, add_engine_arguments, engine_spec, run_command, run_study
 
 __all__ = ["READINGS", "FINDINGS", "findings", "reproduce", "main"]
 
@@ -120,16 +120,20 @@ def findings(summary: dict[str, Any], t_windows: dict[str, tuple[float, float]])
     return out
 
 
-def _t_windows(config_dir: str | Path, profile: str) -> dict[str, tuple[float, float]]:
-    plan = make_plan(load_closed_loop_config(config_dir, profile).profile)
+def _t_windows(config_dir: str | Path, profile: str,
+               overrides: dict[str, dict] | None = None) -> dict[str, tuple[float, float]]:
+    plan = make_plan(load_closed_loop_config(config_dir, profile, overrides=overrides).profile)
     return {b.label: (b.start, b.end) for b in plan.bouts if b.label in T_LABELS}
 
 
 def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper", workers: int | None = None,
               config_dir: str | Path = ROOT_CONFIG, readings: tuple[tuple[str, dict[str, str]], ...] = READINGS,
-              progress: bool = True) -> list[dict[str, Any]]:
+              progress: bool = True, engine: Engine | None = None, resume: bool = False) -> list[dict[str, Any]]:
     """Run the matrix and the non-learner control; write reproduction.md and reproduction.json."""
     out = Path(out)
+    if engine is None:
+        with make_engine(EngineSpec(workers=workers)) as eng:
+            return reproduce(subjects, seed, out, profile, workers, config_dir, readings, progress, eng, resume)
     windows = _t_windows(config_dir, profile)
     runs = [(name, {"learner": dict(changes)}, f"reading_{i}") for i, (name, changes) in enumerate(readings, 1)]
     runs.append(("non-learner population, configured readings", {"sim": {"population_kind": "non-learner"}},
@@ -137,7 +141,7 @@ def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper",
     rows = []
     for name, over, folder in runs:
         summary = run_study("pi2aan", subjects, seed, out / folder, profile, workers, config_dir, over,
-                            figures=True, progress=progress)
+                            figures=True, progress=progress, engine=engine, resume=resume)
         rows.append({"reading": name, "folder": folder, "overrides": over, "findings": findings(summary, windows)})
     (out / "reproduction.json").write_text(json.dumps(rows, indent=2))
     head = "| finding | " + " | ".join(r["reading"] for r in rows) + " |"
@@ -157,17 +161,26 @@ def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper",
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .study import _checked, _common_options, _run
+    from gait_common.cli import ArgumentParser
 
     ap = ArgumentParser(prog="pi2aan-reproduce", description=__doc__.split("\n")[0])
-    _common_options(ap, "paper")
-    a = _checked(ap, argv)
+    ap.add_argument("--subjects", type=int, default=10, help="number of simulated subjects (default: 10)")
+    ap.add_argument("--seed", type=int, default=1, help="population seed (default: 1)")
+    ap.add_argument("--profile", default="paper", choices=("short", "paper"),
+                    help="protocol durations: the paper's Sec. III-C or 'short' (default: paper)")
+    ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files")
+    ap.add_argument("--out", required=True, help="output folder (one study per reading, reproduction.md)")
+    add_engine_arguments(ap)
+    a = ap.parse_args(argv)
+    if a.subjects < 1:
+        ap.error(f"--subjects must be >= 1, not {a.subjects}")
 
     def body() -> None:
-        reproduce(a.subjects, a.seed, a.out, a.profile, a.workers, a.config)
+        with make_engine(engine_spec(a)) as eng:
+            reproduce(a.subjects, a.seed, a.out, a.profile, a.workers, a.config, engine=eng, resume=a.resume)
         print(f"pi2aan-reproduce: {Path(a.out) / 'reproduction.md'}")
 
-    return _run("pi2aan-reproduce", body)
+    return run_command("pi2aan-reproduce", body)
 
 
 if __name__ == "__main__":
