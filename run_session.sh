@@ -137,6 +137,8 @@ start_node() {
     [ "${4:-}" = rt ] && prio=$rt
     if ! have_exe "$pkg" "$exe"; then missing+=("$pkg/$exe"); return 0; fi
     local args=(--ros-args --params-file "$params" --params-file "$overlay")
+    # the session manager's progress (a line per bout; a live status on a terminal) to our stdout
+    [ "$exe" = session_manager ] && export PI2AAN_PROGRESS="/proc/$$/fd/1"
     if command -v ros2 >/dev/null 2>&1; then
         PI2AAN_RT_PRIORITY=$prio ros2 run "$pkg" "$exe" "${args[@]}" >"$logs/$exe.log" 2>&1 &
     else
@@ -175,6 +177,9 @@ interrupted() {
 trap 'interrupted SIGINT 130' INT
 trap 'interrupted SIGTERM 143' TERM
 
+# The session manager appends its progress to our stdout (PI2AAN_PROGRESS, start_node): where that is a
+# file, write to it in append mode too, or our lines would overwrite its lines.
+[ -f "/proc/$$/fd/1" ] && exec >>"/proc/$$/fd/1"
 if [ "$plant" = sim ]; then
     start_node orthosis_sim orthosis_sim_node "$cfg/orthosis_sim.yaml" rt
 else

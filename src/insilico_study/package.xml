@@ -16,6 +16,7 @@
   <exec_depend>session_analysis</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- Dask (insilico_study.engine, pi2aan-sweep on a cluster): not in the ROS distribution; rosdep's

@@ -132,7 +132,7 @@ def test_a_scheduler_nobody_runs_is_a_clear_error(tmp_path):
                            "sys.exit(main(sys.argv[1:]))", "--subjects", "1", "--out", str(tmp_path / "s"),
                            "--scheduler", "tcp://127.0.0.1:9"], capture_output=True, text=True, timeout=TIMEOUT)
     assert proc.returncode == 2, proc.stderr
-    assert "pi2aan-study: error: --scheduler tcp://127.0.0.1:9: cannot connect" in proc.stderr
+    assert "pi2aan-study: --scheduler tcp://127.0.0.1:9: cannot connect" in proc.stderr
 
 
 def test_cluster_options_are_checked_before_anything_runs(tmp_path):

@@ -117,7 +117,7 @@ def test_recover_command_line(tmp_path):
     assert "messages" in out.stdout
     out = subprocess.run([executable("pi2aan-bag-recover"), str(tmp_path / "nothing")], capture_output=True, text=True,
                          timeout=60)
-    assert out.returncode == 1 and "nothing" in out.stderr and "Traceback" not in out.stderr
+    assert out.returncode == 2 and "nothing" in out.stderr and "Traceback" not in out.stderr  # docs/cli.md: usage
 
 
 def test_writer_refuses_to_overwrite(tmp_path):

@@ -26,7 +26,6 @@ the estimated phase in the closed loop, and the error they put under J.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -162,10 +161,13 @@ def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper",
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="pi2aan-reproduce", description=__doc__.split("\n")[0])
-    ap.add_argument("--subjects", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--profile", default="paper", choices=("short", "paper"))
+    from gait_common.cli import ArgumentParser
+
+    ap = ArgumentParser(prog="pi2aan-reproduce", description=__doc__.split("\n")[0])
+    ap.add_argument("--subjects", type=int, default=10, help="number of simulated subjects (default: 10)")
+    ap.add_argument("--seed", type=int, default=1, help="population seed (default: 1)")
+    ap.add_argument("--profile", default="paper", choices=("short", "paper"),
+                    help="protocol durations: the paper's Sec. III-C or 'short' (default: paper)")
     ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files")
     ap.add_argument("--out", required=True, help="output folder (one study per reading, reproduction.md)")
     add_engine_arguments(ap)

@@ -38,6 +38,8 @@ from typing import Any
 
 import numpy as np
 
+from gait_common.cli import ArgumentParser
+
 from .closed_loop import ClosedLoop, load_closed_loop_config
 from .engine import Engine, EngineSpec, make_engine
 from .progress import StudyProgress
@@ -500,31 +502,40 @@ def engine_spec(a: argparse.Namespace) -> EngineSpec:
 
 
 def run_command(prog: str, body: Callable[[], Any]) -> int:
-    """The exit-code convention of the study commands: 0 done, 1 incomplete, 2 bad options/config."""
-    try:
-        body()
-    except StudyIncomplete as exc:
-        print(f"{prog}: incomplete: {exc}", file=sys.stderr)
-        return 1
-    except (FileExistsError, ValueError) as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted; run the same command with --resume to finish", file=sys.stderr)
-        return 130
-    return 0
+    """The exit-code convention (docs/cli.md, gait_common.cli): 0 done, 1 incomplete, 2 bad options or
+    configuration (an --out in the way), 130 Ctrl-C (finish with --resume), 143 SIGTERM."""
+    from gait_common.cli import Failed, run_main
+    from gait_common.config import ConfigError
+
+    def guarded() -> int | None:
+        try:
+            body()
+        except StudyIncomplete as exc:
+            raise Failed(f"incomplete: {exc}") from None
+        except ConfigError:
+            raise
+        except (FileExistsError, ValueError) as exc:
+            raise ConfigError(str(exc)) from None
+        except KeyboardInterrupt:
+            print(f"{prog}: interrupted (SIGINT); run the same command with --resume to finish", file=sys.stderr)
+            return 130
+        return 0
+
+    return run_main(prog, guarded)
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="pi2aan-study", description=__doc__.split("\n")[0])
-    ap.add_argument("--learner", default="pi2aan", choices=("pi2aan", "stride_level", "ilc", "fixed", "none"))
-    ap.add_argument("--subjects", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--profile", default="short", choices=("short", "paper"))
+    ap = ArgumentParser(prog="pi2aan-study", description=__doc__.split("\n")[0])
+    ap.add_argument("--learner", default="pi2aan", choices=("pi2aan", "stride_level", "ilc", "fixed", "none"),
+                    help="learner driving the landscape (default: pi2aan; docs/study.md)")
+    ap.add_argument("--subjects", type=int, default=10, help="number of simulated subjects (default: 10)")
+    ap.add_argument("--seed", type=int, default=1, help="population seed (default: 1)")
+    ap.add_argument("--profile", default="short", choices=("short", "paper"),
+                    help="protocol durations: 'short' or the paper's Sec. III-C (default: short)")
     ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files")
     ap.add_argument("--population", default="default", choices=("default", "non-learner"),
                     help="the drawn subjects, or the same subjects with every learning rate zero (a control)")
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out", required=True, metavar="DIR", help="output folder (bags/, summary.json, report.md)")
     add_engine_arguments(ap)
     a = ap.parse_args(argv)
     if a.subjects < 1:
@@ -540,16 +551,17 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def compare_main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="pi2aan-compare",
-                                 description="PI²-AAN against the alternatives on the same simulated subjects")
-    ap.add_argument("--subjects", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--profile", default="short", choices=("short", "paper"))
-    ap.add_argument("--config", default=str(ROOT_CONFIG))
+    ap = ArgumentParser(prog="pi2aan-compare",
+                        description="PI²-AAN against the alternatives on the same simulated subjects")
+    ap.add_argument("--subjects", type=int, default=10, help="number of simulated subjects (default: 10)")
+    ap.add_argument("--seed", type=int, default=1, help="population seed (default: 1)")
+    ap.add_argument("--profile", default="short", choices=("short", "paper"),
+                    help="protocol durations: 'short' or the paper's Sec. III-C (default: short)")
+    ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files")
     ap.add_argument("--learners", default="paper", choices=tuple(LEARNER_SETS),
                     help="'paper': PI2-AAN and the alternatives; 'extensions': PI2-AAN against the paper's "
                     "future work (docs/pi2aan_extensions.md)")
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out", required=True, metavar="DIR", help="output folder (one study per learner, comparison.md)")
     add_engine_arguments(ap)
     a = ap.parse_args(argv)
 

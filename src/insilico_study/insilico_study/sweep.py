@@ -28,7 +28,6 @@ the parameter space the hierarchy reaches compliance and where it stays in inter
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import json
 import math
@@ -314,7 +313,9 @@ def run_sweep(vary: list[Vary], subjects: int, seed: int, out: str | Path, profi
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="pi2aan-sweep", description=__doc__.split("\n")[0])
+    from gait_common.cli import ArgumentParser
+
+    ap = ArgumentParser(prog="pi2aan-sweep", description=__doc__.split("\n")[0])
     ap.add_argument("--vary", action="append", default=[], metavar="NAME=SPEC",
                     help="a varied parameter: person.X / controller.X / sim.X / phase.X = LO:HI, LO:HI:log or A,B,C "
                     "(repeat for several)")

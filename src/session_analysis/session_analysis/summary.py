@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -147,7 +146,10 @@ def write_results(results: Sequence[SessionResult], out: str | Path, figures: bo
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
+    from gait_common.cli import ArgumentParser, Failed, run_main
+    from gait_common.config import ConfigError
+
+    ap = ArgumentParser(
         prog="pi2aan-analyze",
         description="Analyse recorded PI²-AAN sessions (one bag per subject): RMS errors per walking bout, "
         "J, g and modes over the T sessions, intervention on-time, regression slopes B1/B2, t-tests of PT "
@@ -155,37 +157,38 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directory of one session")
     ap.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    ap.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ap.add_argument("--no-figures", action="store_true", help="skip the figures (PNG and SVG)")
     ap.add_argument("--skip-damaged", action="store_true",
                     help="analyse a bag with damaged chunks without them (each skipped chunk is named on stderr "
                     "and in summary.json); without it a damaged bag is an error (exit 1)")
     args = ap.parse_args(argv)
-    try:
-        summary = analyse(args.bags, args.out, figures=not args.no_figures, skip_damaged=args.skip_damaged)
-    except DamagedBagError as exc:
-        print(f"pi2aan-analyze: {exc}", file=sys.stderr)
-        return 1
-    except BagError as exc:
-        print(f"pi2aan-analyze: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"pi2aan-analyze: {exc.filename or args.out}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
-    for line in summary.get("skipped_damaged_chunks", []):
-        print(f"pi2aan-analyze: skipped damaged {line}", file=sys.stderr)
-    for bag, note in summary.get("repaired_bags", {}).items():
-        print(f"pi2aan-analyze: note: {bag} was repaired by pi2aan-bag-recover ({note})", file=sys.stderr)
-    print(f"{len(args.bags)} bag(s) analysed; wrote {Path(args.out) / 'summary.json'}, "
-          f"{', '.join(['report.md', *summary['figures']])}")
-    partial = [s for s in summary["subjects"] if not s["complete"]]
-    for s in partial:
-        what = "; ".join(x for x in (
-            f"bouts missing: {', '.join(s['missing_bouts'])}" if s["missing_bouts"] else "",
-            f"cut short: {', '.join(s['truncated_bouts'])}" if s["truncated_bouts"] else "",
-            f"session manager: {s['stopped']}" if s["stopped"] else "") if x)
-        print(f"pi2aan-analyze: {s['bag']}: partial session ({what}); expected the whole protocol "
-              "(the results cover only what was recorded)", file=sys.stderr)
-    return 1 if partial else 0
+
+    def body() -> int:  # docs/cli.md: a damaged bag or a partial session fails (1); a path that is no bag is 2
+        try:
+            summary = analyse(args.bags, args.out, figures=not args.no_figures, skip_damaged=args.skip_damaged)
+        except DamagedBagError as exc:
+            raise Failed(str(exc)) from None
+        except BagError as exc:
+            raise ConfigError(str(exc)) from None
+        except OSError as exc:
+            raise ConfigError(f"{exc.filename or args.out}: {exc.strerror or exc}") from None
+        for line in summary.get("skipped_damaged_chunks", []):
+            print(f"pi2aan-analyze: skipped damaged {line}", file=sys.stderr)
+        for bag, note in summary.get("repaired_bags", {}).items():
+            print(f"pi2aan-analyze: note: {bag} was repaired by pi2aan-bag-recover ({note})", file=sys.stderr)
+        print(f"{len(args.bags)} bag(s) analysed; wrote {Path(args.out) / 'summary.json'}, "
+              f"{', '.join(['report.md', *summary['figures']])}")
+        partial = [s for s in summary["subjects"] if not s["complete"]]
+        for s in partial:
+            what = "; ".join(x for x in (
+                f"bouts missing: {', '.join(s['missing_bouts'])}" if s["missing_bouts"] else "",
+                f"cut short: {', '.join(s['truncated_bouts'])}" if s["truncated_bouts"] else "",
+                f"session manager: {s['stopped']}" if s["stopped"] else "") if x)
+            print(f"pi2aan-analyze: {s['bag']}: partial session ({what}); expected the whole protocol "
+                  "(the results cover only what was recorded)", file=sys.stderr)
+        return 1 if partial else 0
+
+    return run_main("pi2aan-analyze", body)
 
 
 if __name__ == "__main__":

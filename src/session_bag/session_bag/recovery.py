@@ -11,7 +11,6 @@ and the command says it cannot repair it (exit 1).
 
 from __future__ import annotations
 
-import argparse
 import os
 import re
 import struct
@@ -364,8 +363,10 @@ def recover(path: str | Path) -> RecoverReport:
 
 def main(argv: list[str] | None = None) -> int:
     """Console script ``pi2aan-bag-recover BAG...``: 0 = every bag whole (intact or repaired),
-    1 = a bag it cannot repair, 2 = usage."""
-    ap = argparse.ArgumentParser(
+    1 = a bag it cannot repair, 2 = usage (docs/cli.md)."""
+    from gait_common.cli import ArgumentParser, run_main
+
+    ap = ArgumentParser(
         prog="pi2aan-bag-recover",
         description="Make a bag whole again: a file whose recorder was killed or whose chunks are damaged is "
         "rewritten from every intact chunk (the original kept as <file>.orig), with the same check "
@@ -374,15 +375,24 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("bags", nargs="+", metavar="BAG", help="rosbag2 bag directory (metadata.yaml + .mcap files)")
     args = ap.parse_args(argv)
-    code = 0
-    for b in args.bags:
-        try:
-            print(recover(b).text())
-        except BagError as exc:
-            print(f"pi2aan-bag-recover: {exc}", file=sys.stderr)
-            code = 1
-        except OSError as exc:
-            print(f"pi2aan-bag-recover: {exc.filename or b}: {exc.strerror or exc}; expected a writable bag",
-                  file=sys.stderr)
-            code = 1
-    return code
+
+    def body() -> int:
+        from gait_common.config import ConfigError
+
+        for b in args.bags:  # a path that is no directory: a usage error, before any work
+            if not Path(b).is_dir():
+                raise ConfigError(f"{b}: no such bag directory; expected a rosbag2 bag (metadata.yaml + .mcap)")
+        code = 0
+        for b in args.bags:
+            try:
+                print(recover(b).text())
+            except BagError as exc:
+                print(f"pi2aan-bag-recover: {exc}", file=sys.stderr)
+                code = 1
+            except OSError as exc:
+                print(f"pi2aan-bag-recover: {exc.filename or b}: {exc.strerror or exc}; expected a writable bag",
+                      file=sys.stderr)
+                code = 1
+        return code
+
+    return run_main("pi2aan-bag-recover", body)

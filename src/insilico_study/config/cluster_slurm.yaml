@@ -1,0 +1,1 @@
+../../../config/cluster_slurm.yaml
