@@ -153,12 +153,10 @@ def test_row4_tau_max_above_the_plant_limit(tmp_path):
 
 def test_the_simulator_saturates_at_its_limit():
     """A plant fed 40 N·m moves exactly as one fed its 10 N·m limit (the same state and seed)."""
-    import copy
-
     from orthosis_sim.simulation import SimConfig, Simulation
 
-    a = Simulation(SimConfig(), seed=3)
-    b, c = copy.deepcopy(a), copy.deepcopy(a)
+    # three plants of the same config and seed (the compiled Simulation cannot be deep-copied)
+    a, b, c = (Simulation(SimConfig(), seed=3) for _ in range(3))
     for _ in range(200):
         sa, sb, sc = a.step(40.0), b.step(10.0), c.step(9.0)
     assert sa.angle_rad == sb.angle_rad and sa.torque_nm == sb.torque_nm

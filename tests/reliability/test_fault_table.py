@@ -319,7 +319,7 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
     import math
 
     sys.path.insert(0, str(HERE.parent / "graph"))
-    from graph_utils import GraphProbe, joint, phase_msg, plan_json, policy_msg
+    from graph_utils import GraphProbe, joint, phase_msg, plan_json, policy_msg, stride_event
     from rclpy.duration import Duration
     from std_msgs.msg import String
 
@@ -330,8 +330,8 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
     probe = GraphProbe("topic_fuzz_probe")
     try:
         probe.sub("/orthosis/torque_command", "/diagnostics")
-        for t in ("/orthosis/joint_states", "/gait/phase", "/session/plan", "/session/target_trajectory",
-                  "/pi2aan/stride_policy"):
+        for t in ("/orthosis/joint_states", "/gait/phase", "/gait/stride", "/session/plan",
+                  "/session/target_trajectory", "/pi2aan/stride_policy"):
             probe.wait_matched(t)
         probe.pub("/session/plan").publish(String(data=plan_json([("T-1", 0.0, 1e6, True)])))
         probe.pub("/session/target_trajectory").publish(multiarray_msg(encode_target([math.radians(10.0)] * 200)))
@@ -346,7 +346,9 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
             t += rng.choice([0.01, 0.01, -5.0, 0.0, 1e6])
             name = rng.choice([["ankle"], ["ankle"], ["knee"], [], ["ankle", "ankle"]])
             probe.pub("/orthosis/joint_states").publish(joint(max(t, 0.0), name, [rng.choice(wild)], [0.0], [0.0]))
-            probe.pub("/gait/phase").publish(phase_msg(max(t, 0.0), rng.choice(wild + [1.0, 6.0]), i % 3))
+            if i % 3 == 0:  # stride events (stride index on /gait/stride, not in the phase sample)
+                probe.pub("/gait/stride").publish(stride_event(max(t, 0.0), i // 3))
+            probe.pub("/gait/phase").publish(phase_msg(max(t, 0.0), rng.choice(wild + [1.0, 6.0])))
             n += 1
             probe.spin(0.0)
         t = 2e6
@@ -354,7 +356,7 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
             t += 0.0025
             theta = rng.choice([-3.0, 3.0, 0.5])
             probe.pub("/orthosis/joint_states").publish(joint(t, ["ankle"], [theta], [0.0], [0.0]))
-            probe.pub("/gait/phase").publish(phase_msg(t, rng.uniform(0, 2 * math.pi), 0))
+            probe.pub("/gait/phase").publish(phase_msg(t, rng.uniform(0, 2 * math.pi)))
             n += 1
             if i % 50 == 0:
                 probe.spin(0.0)
@@ -448,7 +450,7 @@ def test_topic_fuzz_at_the_running_learner(procs):
     import numpy as np
 
     sys.path.insert(0, str(HERE.parent / "graph"))
-    from graph_utils import GraphProbe, joint, phase_msg, plan_json
+    from graph_utils import GraphProbe, joint, phase_msg, plan_json, stride_event
     from rclpy.duration import Duration
     from std_msgs.msg import String
 
@@ -459,7 +461,8 @@ def test_topic_fuzz_at_the_running_learner(procs):
     probe = GraphProbe("learner_fuzz_probe")
     try:
         probe.sub("/pi2aan/stride_policy", "/pi2aan/landscape", "/diagnostics")
-        for t in ("/orthosis/joint_states", "/gait/phase", "/session/plan", "/session/target_trajectory"):
+        for t in ("/orthosis/joint_states", "/gait/phase", "/gait/stride", "/session/plan",
+                  "/session/target_trajectory"):
             probe.wait_matched(t)
         probe.pub("/session/plan").publish(String(data=plan_json([("T-1", 0.0, 1e6, True)])))
         probe.pub("/session/target_trajectory").publish(multiarray_msg(encode_target([math.radians(10.0)] * 200)))
@@ -474,16 +477,18 @@ def test_topic_fuzz_at_the_running_learner(procs):
                 t += 0.01
                 phi = 2 * math.pi * i / 100
                 theta = math.radians(10.0 * math.sin(phi)) - math.radians(3.0)
+                if i == 0:  # stride k starts here: its event before its first sample
+                    probe.pub("/gait/stride").publish(stride_event(t, k))
                 if rng.random() < 0.1:  # a hostile sample instead of the true one
                     hostile += 1
                     kind = rng.randrange(4)
                     ts = t - 5.0 if kind == 0 else t
                     names = ["knee"] if kind == 1 else ["ankle"]
                     probe.pub("/orthosis/joint_states").publish(joint(ts, names, [rng.choice(wild)], [0.0], [0.0]))
-                    probe.pub("/gait/phase").publish(phase_msg(ts, rng.choice(wild) if kind == 2 else phi, k))
+                    probe.pub("/gait/phase").publish(phase_msg(ts, rng.choice(wild) if kind == 2 else phi))
                     continue
                 probe.pub("/orthosis/joint_states").publish(joint(t, ["ankle"], [theta], [0.0], [0.0]))
-                probe.pub("/gait/phase").publish(phase_msg(t, phi, k))
+                probe.pub("/gait/phase").publish(phase_msg(t, phi))
             probe.spin(0.0)
             if k % 10 == 9:  # bounded: let the learner take what was sent (the sample QoS keeps 5000)
                 probe.wait(lambda n=(k + 1) * 100: int(probe.diag_values("pi2aan_learner").get("samples", 0))
