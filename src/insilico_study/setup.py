@@ -26,7 +26,7 @@ setup(
     entry_points={
         "console_scripts": [
             "pi2aan-study = insilico_study.study:main",
-            "pi2aan-compare = insilico_study.study:compare_main",
+            "pi2aan-compare = insilico_study.compare:compare_main",
             "pi2aan-reproduce = insilico_study.reproduce:main",
             "pi2aan-sweep = insilico_study.sweep:main",
         ],

@@ -47,4 +47,5 @@ def test_on_a_terminal_one_line_is_rewritten():
     p.finished("s0")
     p.close()
     out = tty.getvalue()
-    assert out.count("\r\033[K") == 2 and out.endswith("\n") and out.count("\n") == 1
+    assert out.count("\r") >= 3 and "\n" not in out  # two redraws and the final clear, no new line
+    assert "1/2 subjects" in out and out.endswith("\r")

@@ -108,7 +108,7 @@ def test_a_failing_subject_is_named_and_the_study_is_incomplete(tmp_path, monkey
 
 
 def test_comparison_table_has_every_learner_and_column(tmp_path):
-    from insilico_study.study import LEARNERS, compare_learners
+    from insilico_study.compare import LEARNERS, compare_learners
 
     rows = compare_learners(1, 2, tmp_path, workers=1, config_dir=ROOT / "config", overrides=TINY,
                             learners=LEARNERS[:2] + LEARNERS[-1:], figures=False, progress=False)

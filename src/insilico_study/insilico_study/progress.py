@@ -2,16 +2,17 @@
 
 It advances within a subject: each task reports its simulated seconds every
 ``study.PROGRESS_EVERY_S`` (engine.py carries the reports from the workers). On a terminal it is
-one line rewritten in place (at most a few times a second); in a log (stderr not a terminal) it is
-a plain line each time a subject finishes, never a carriage return.
+one line rewritten in place (gait_common.progress.ProgressLine, at most a few times a second); in a
+log (stderr not a terminal) it is a plain line each time a subject finishes, never a carriage return.
 """
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 from typing import TextIO
+
+from gait_common.progress import ProgressLine
 
 __all__ = ["StudyProgress", "format_eta"]
 
@@ -37,16 +38,14 @@ class StudyProgress:
         self.subjects = subjects
         self.plan_s = max(plan_s, 1e-9)
         self.enabled = enabled and subjects > done
-        self.stream = stream or sys.stderr
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.out = ProgressLine(stream, min_interval_s=min_interval_s)
+        self.tty = self.out.tty
         self.done = done
         self.resumed = done
         self.failed = 0
         self._sim: dict[str, float] = {}
         self._lock = threading.Lock()
         self._t0 = time.perf_counter()
-        self._last = 0.0
-        self._interval = min_interval_s
 
     def fraction(self) -> float:
         """The share of the study's simulated time done (resumed subjects excluded)."""
@@ -68,30 +67,21 @@ class StudyProgress:
     def report(self, key: str, sim_s: float) -> None:
         with self._lock:
             self._sim[key] = max(sim_s, self._sim.get(key, 0.0))
-            if self.tty:
-                self._print(force=False)
+            if self.enabled:
+                self.out.status(self.line())
 
     def finished(self, key: str, ok: bool = True) -> None:
         with self._lock:
             self._sim.pop(key, None)
             self.done += 1 if ok else 0
             self.failed += 0 if ok else 1
-            self._print(force=True)
-
-    def _print(self, force: bool) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if not force and now - self._last < self._interval:
-            return
-        self._last = now
-        if self.tty:
-            self.stream.write("\r\033[K" + self.line())
-        else:
-            self.stream.write(self.line() + "\n")
-        self.stream.flush()
+            if not self.enabled:
+                return
+            if self.tty:
+                self.out.status(self.line(), force=True)
+            else:
+                self.out.line(self.line())
 
     def close(self) -> None:
-        if self.enabled and self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self.enabled:
+            self.out.close()
