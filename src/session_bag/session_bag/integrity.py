@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .layout import MAGIC
 
-__all__ = ["ChunkRef", "Damage", "FileCheck", "check_file", "chunk_records", "time_range"]
+__all__ = ["ChunkRef", "Damage", "FileCheck", "check_file", "chunk_records", "decompress", "time_range"]
 
 _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x02, 0x03, 0x04, 0x05, 0x06
 _OP_MESSAGE_INDEX, _OP_CHUNK_INDEX, _OP_DATA_END = 0x07, 0x08, 0x0F
@@ -83,7 +83,9 @@ class FileCheck:
         return {d.offset for d in self.damages if d.in_chunk}
 
 
-def _decompress(compression: str, data: bytes, size: int) -> bytes:
+def decompress(compression: str, data: bytes, size: int) -> bytes:
+    """A chunk's records from its compressed bytes ("", zstd or lz4); ValueError for an unknown
+    compression or a missing lz4 package (the scanner uses this too)."""
     if compression == "":
         return data
     if compression == "zstd":
@@ -91,16 +93,18 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
 
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
     if compression == "lz4":
-        import lz4.frame
-
+        try:
+            import lz4.frame
+        except ImportError:
+            raise ValueError("lz4 chunks need the lz4 package") from None
         return lz4.frame.decompress(data)
-    raise ValueError(f"unknown compression {compression!r}")
+    raise ValueError(f"unknown chunk compression {compression!r}")
 
 
 def chunk_records(data: bytes, ref: ChunkRef) -> bytes:
     """The decompressed records of a chunk, checked: size, CRC, and every record inside in bounds.
     Raises ValueError saying what is wrong."""
-    raw = _decompress(ref.compression, data[ref.data_at : ref.data_at + ref.data_len], ref.usize)
+    raw = decompress(ref.compression, data[ref.data_at : ref.data_at + ref.data_len], ref.usize)
     if len(raw) != ref.usize:
         raise ValueError(f"decompresses to {len(raw)} bytes, its header says {ref.usize}")
     if ref.crc and zlib.crc32(raw) != ref.crc:

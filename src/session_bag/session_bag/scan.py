@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .integrity import time_range
+from .integrity import decompress, time_range
 from .layout import BagError
 
 __all__ = ["Records", "Scan", "ScanError", "scan"]
@@ -91,19 +91,10 @@ class Scan:
 
 
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
-    if compression == "":
-        return data
-    if compression == "zstd":
-        import zstandard
-
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
-        try:
-            import lz4.frame
-        except ImportError:
-            raise ScanError("lz4 chunks need the lz4 package") from None
-        return lz4.frame.decompress(data)
-    raise ScanError(f"unknown chunk compression {compression!r}")
+    try:
+        return decompress(compression, data, size)
+    except ValueError as exc:
+        raise ScanError(str(exc)) from None
 
 
 def _string(data: bytes, pos: int) -> tuple[str, int]:
