@@ -31,3 +31,17 @@ python3-dask-jobqueue-pip:
   ubuntu:
     pip:
       packages: [dask-jobqueue]
+python3-bokeh-pip:
+  debian:
+    pip:
+      packages: [bokeh]
+  ubuntu:
+    pip:
+      packages: [bokeh]
+python3-playwright-pip:
+  debian:
+    pip:
+      packages: [playwright]
+  ubuntu:
+    pip:
+      packages: [playwright]

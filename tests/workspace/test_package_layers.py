@@ -21,7 +21,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gait_phase", "pi2aan_controller", "orthosis_sim"),
     ("safe_orthosis_driver", "training_session", "session_bag"),
     ("session_analysis",),
-    ("insilico_study",),
+    ("insilico_study", "session_view"),
 )
 LAYER = {pkg: i for i, layer in enumerate(LAYERS) for pkg in layer}
 
