@@ -5,14 +5,15 @@
 #   ./run_session.sh [--profile short|paper] [--seed N] [--plant sim|driver]
 #                    [--mode lockstep|realtime] [--out DIR] [--config DIR]
 #                    [--rt-priority N]   (SCHED_FIFO N for the control path; 0 = off)
+#                    [--view]            (serve the live session view in a browser; prints its URL)
 #
 # Nodes start with `ros2 run <pkg> <exe>` where a `ros2` command exists (a full ROS 2
 # install after `colcon build` and sourcing), else as the console scripts of .venv.
 # Every process started here is stopped on exit, on failure of any node and on Ctrl-C.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-profile=short seed=1 plant=sim mode=lockstep out="" cfg="$root/config" rt=0
-usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; }
+profile=short seed=1 plant=sim mode=lockstep out="" cfg="$root/config" rt=0 view=0
+usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
 # need OPTION "${2-}" EXPECTED: an option's value, else one line and exit 2 (not "$2: unbound variable")
 need() { if [ -z "$2" ] || [[ "$2" == --* ]]; then echo "run_session: $1: missing value; expected $3" >&2; exit 2; fi; }
 out_given=0
@@ -26,6 +27,7 @@ while [ $# -gt 0 ]; do
         --out) need "$1" "${2-}" "the bag directory of a new session"; out="$2"; out_given=1; shift 2 ;;
         --config) need "$1" "${2-}" "a folder of parameter files"
             cfg="$(cd "$2" 2>/dev/null && pwd)" || { echo "run_session: --config: no folder '$2'" >&2; exit 2; }; shift 2 ;;
+        --view) view=1; shift ;;
         -h|--help) usage; exit 0 ;;
         *) echo "run_session: unknown option '$1'" >&2; usage >&2; exit 2 ;;
     esac
@@ -100,6 +102,8 @@ orthosis_driver:
   ros__parameters: {use_sim_time: false}
 board_emulator:
   ros__parameters: {seed: $seed, follow_plan: true}
+session_view:                # draws beta_l, beta_u, M and mu as the learner reads them
+  ros__parameters: {learner_params: "$cfg/pi2aan.yaml,$overlay"}
 YAML
 
 # Preflight: every parameter file of every node (and the overlay) read and checked before any
@@ -119,6 +123,7 @@ preflight impedance_controller pi2aan_controller.impedance_node "$cfg/pi2aan.yam
 preflight pi2aan_learner pi2aan_controller.learner_node "$cfg/pi2aan.yaml"
 preflight session_recorder session_bag.recorder_node "$cfg/session.yaml"
 preflight session_manager training_session.session_manager_node "$cfg/session.yaml"
+[ $view = 1 ] && preflight session_view session_view.view_node "$cfg/view.yaml"
 if ! "$venv_bin/python" -m gait_common.params --prog run_session "${check[@]}" "${others[@]}" \
         --at-most impedance_controller.tau_max_nm orthosis_sim.torque_limit_nm \
         --at-most impedance_controller.tau_max_nm orthosis_driver.torque_limit_nm; then
@@ -165,7 +170,7 @@ stop_group() {  # stop_group NAME...: SIGINT to those nodes at once, wait up to 
 stop_all() {
     local i
     stop_group orthosis_sim_node board_emulator orthosis_driver phase_estimator impedance_controller pi2aan_learner \
-        session_manager
+        session_manager session_view
     stop_group session_recorder  # it drains its queue first
     for i in "${!pids[@]}"; do kill -KILL "${pids[$i]}" 2>/dev/null || true; done
 }
@@ -191,6 +196,7 @@ start_node pi2aan_controller impedance_controller "$cfg/pi2aan.yaml" rt
 start_node pi2aan_controller pi2aan_learner "$cfg/pi2aan.yaml"
 start_node session_bag session_recorder "$cfg/session.yaml"
 start_node training_session session_manager "$cfg/session.yaml"
+[ $view = 1 ] && start_node session_view session_view "$cfg/view.yaml"  # prints its URL (docs/session_view.md)
 
 
 if [ ${#missing[@]} -gt 0 ]; then
@@ -210,6 +216,11 @@ status=0
 while :; do
     set +e; wait -n -p done_pid "${pids[@]}"; rc=$?; set -e
     for i in "${!pids[@]}"; do [ "${pids[$i]}" = "$done_pid" ] && who="${names[$i]}"; done
+    if [ "$who" = session_view ]; then  # the view is no part of the session: it ends, the session goes on
+        echo "run_session: session_view exited with status $rc; the session goes on (log: $logs/session_view.log)" >&2
+        for i in "${!pids[@]}"; do [ "${pids[$i]}" = "$done_pid" ] && unset "pids[$i]" "names[$i]"; done
+        continue
+    fi
     if [ "$who" = session_manager ] && [ $rc -eq 0 ]; then
         echo "run_session: session finished"
         break

@@ -20,9 +20,10 @@ __all__ = ["FrameCache", "make_document"]
 LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 EMPTY = {
     "cost": {"stride": [], "J": [], "Jbar": [], "bout": []},
+    "beta": {"stride": [], "beta_l": [], "beta_u": []},
     "landscape": {"phase_pct": [], "g": []},
     "centers": {"phase_pct": [], "g": [], "kernel": []},
-    "kernels": {"xs": [], "ys": [], "kernel": []},
+    "kernels": {"xs": [], "ys": [], "kernel": [], "color": []},
     "ankle": {"t": [], "theta_m": [], "theta_d": [], "phi": []},
     "heel_strikes": {"t": [], "y0": [], "y1": []},
     "torque": {"t": [], "tau": []},
@@ -87,7 +88,7 @@ def make_document(cache: FrameCache, period_ms: int) -> Callable[[Any], None]:
     def build(doc: Any) -> None:
         from bokeh.layouts import column, gridplot, row
         from bokeh.models import ColumnDataSource, Div, LinearAxis, Range1d, Span
-        from bokeh.palettes import Category10_10
+        from bokeh.palettes import Category10_10, Viridis256
         from bokeh.plotting import figure
 
         src = {k: ColumnDataSource(data={c: list(v) for c, v in cols.items()}, name=k) for k, cols in EMPTY.items()}
@@ -96,16 +97,15 @@ def make_document(cache: FrameCache, period_ms: int) -> Callable[[Any], None]:
                     y_axis_label="J [deg]", **opts)
         pj.scatter("stride", "J", source=src["cost"], size=6, legend_label="J")
         pj.line("stride", "Jbar", source=src["cost"], color="black", legend_label="mean of last M")
-        beta = [Span(dimension="width", line_dash="dashed", line_color=c) for c in ("green", "red")]
-        for s in beta:
-            pj.add_layout(s)
+        pj.line("stride", "beta_l", source=src["beta"], line_dash="dashed", color="green", legend_label="β_l")
+        pj.line("stride", "beta_u", source=src["beta"], line_dash="dashed", color="red", legend_label="β_u")
         pg = figure(title="landscape g(φ) now (4), • = g at the kernel centres", x_axis_label="gait cycle [%]",
                     y_axis_label="g [1/deg]", **opts)
         pg.line("phase_pct", "g", source=src["landscape"], line_width=2)
         pg.scatter("phase_pct", "g", source=src["centers"], size=8, color="orange")
         pk = figure(title="kernel values g(φ_i) over the strides (Fig. 6a)", x_axis_label="stride",
                     y_axis_label="g [1/deg]", **opts)
-        pk.multi_line("xs", "ys", source=src["kernels"], line_color="gray")
+        pk.multi_line("xs", "ys", source=src["kernels"], line_color="color")
         pa = figure(title="ankle: θ_m and θ_d(φ̂), | heel strikes", x_axis_label="time before now [s]",
                     y_axis_label="angle [deg]", **opts)
         pa.line("t", "theta_m", source=src["ankle"], legend_label="θ_m", color=Category10_10[0])
@@ -137,12 +137,15 @@ def make_document(cache: FrameCache, period_ms: int) -> Callable[[Any], None]:
             lo, hi = (min(th) - 2.0, max(th) + 2.0) if th else (-1.0, 1.0)
             hs = cols.get("heel_strikes", {"t": []})["t"]
             cols["heel_strikes"] = {"t": hs, "y0": [lo] * len(hs), "y1": [hi] * len(hs)}
+            strides = cols["cost"]["stride"]
+            span = [strides[0], strides[-1]] if strides else []
+            cols["beta"] = {"stride": span, "beta_l": [f.beta[0]] * len(span), "beta_u": [f.beta[1]] * len(span)}
+            n = len(cols["kernels"]["ys"])
+            cols["kernels"] = {**cols["kernels"], "color": [Viridis256[int(i * 255 / max(1, n - 1))] for i in range(n)]}
             for name, data in cols.items():
                 if sent.get(name) != data:
                     src[name].data = data
                     sent[name] = data
-            for s, b in zip(beta, f.beta):
-                s.location = b if math.isfinite(b) else None
             lim = f.torque["limit_nm"]
             for s, sign in zip(limits, (1.0, -1.0)):
                 s.visible = math.isfinite(lim)

@@ -14,7 +14,7 @@ from typing import Any
 
 __all__ = ["PageServer"]
 
-LOOPBACK = ("127.0.0.1", "localhost", "::1")
+LOOPBACK = ("127.0.0.1", "localhost")
 
 
 class PageServer:

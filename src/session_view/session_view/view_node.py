@@ -55,7 +55,11 @@ class ViewNode(Node):
         self.cfg = declare_config(self, ViewConfig)
         self.view = SessionView(self.cfg, learner_config(self.cfg.learner_params))
         sub = self.create_subscription
-        sub(JointState, node_topic("/orthosis/joint_states"), self.on_joint_states, SAMPLE_QOS)
+        # /orthosis/joint_states only once the first phase sample shows the session running: the
+        # lock-step simulator starts when min_subscribers readers of it are matched, which must be
+        # the graph's own nodes, never the view (a view counted there could start a session before
+        # the estimator or the learner listens)
+        self.joint_states_sub: Any = None
         sub(JointState, node_topic("/gait/phase"), self.on_phase, SAMPLE_QOS)
         sub(JointState, node_topic("/orthosis/torque_command"), self.on_command, SAMPLE_QOS)
         sub(Header, node_topic("/orthosis/heel_strike"), self.on_heel_strike, EVENT_QOS)
@@ -110,6 +114,9 @@ class ViewNode(Node):
         except ValueError as exc:
             return self.dropped("/gait/phase", exc)
         self.view.on_phase(stamp_ns(msg.header.stamp), phi)
+        if self.joint_states_sub is None:
+            self.joint_states_sub = self.create_subscription(
+                JointState, node_topic("/orthosis/joint_states"), self.on_joint_states, SAMPLE_QOS)
 
     def on_command(self, msg: JointState) -> None:
         try:
