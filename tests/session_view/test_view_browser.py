@@ -1,5 +1,6 @@
 """The live view in a real browser: headless Chromium (Debian's) opens the page during a short
-lock-step session of the real graph and reads what the page shows, which must be what the bag holds.
+lock-step session of the real graph and reads what the page shows, which must be what the bag holds;
+and the watched graph still learns exactly what the in-process closed loop learns.
 
 The browser comes from ``scripts/setup_browser.sh`` (called by ./run_tests.sh; Debian's
 ``chromium``), driven by Playwright from PyPI with that executable (never a browser of its own).
@@ -104,7 +105,11 @@ def test_the_page_shows_the_running_session_as_the_bag_records_it(tmp_path, brow
             page.screenshot(path=os.environ["PI2AAN_VIEW_SCREENSHOT"], full_page=True)
         assert started["session_manager"].wait(timeout=900) == 0, group.output(started["session_manager"])
         group.stop_all(timeout=15)
-        bag = graph.read_bag(tmp_path / "bag")["msgs"]
+        session = graph.read_bag(tmp_path / "bag")
+        # watched or not, the graph learns what the in-process closed loop learns, update for update
+        graph.PROFILE = PROFILE
+        graph.assert_graph_equals_in_process(session, graph.LEARNER, {})
+        bag = session["msgs"]
         J = [x.data for _, x in bag["/pi2aan/epoch_cost"]]
         _, g_last = decode_landscape(MultiArray.of(bag["/pi2aan/landscape"][-1][1]))
         modes = [x.data for _, x in bag["/pi2aan/mode"]]
