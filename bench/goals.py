@@ -42,6 +42,7 @@ GOALS: list[tuple[str, str, Callable[[str, str, str], bool]]] = [
     (r"^messages lost, 7 x 400 Hz", "0", lambda v, lim, r: _of(v) == 0.0),
     (r"^study on Dask \(LocalCluster\) vs local processes", "<= 1.10 x local", lambda v, lim, r: _num(r) <= 1.10),
     (r"^study throughput on", ">= 2000 x", lambda v, lim, r: _num(v) >= 2000.0),
+    (r"^view's cost to latency p99", "within the run's noise", lambda v, lim, r: _num(v) <= _num(lim)),
 ]
 
 

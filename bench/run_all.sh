@@ -23,6 +23,7 @@ for script in "$root"/bench/bench_*.py; do
     name=$(basename "$script")
     args=()
     if [ $quick = 1 ] && [ "$name" = bench_graph.py ]; then args=(--seconds 5 --lockstep-seconds 5); fi
+    if [ $quick = 1 ] && [ "$name" = bench_view.py ]; then args=(--seconds 5 --rounds 2); fi
     out=$("$py" "$script" "${args[@]}" 2>>"$log")
     rc=$?
     echo "## $name (exit $rc)" >> "$log"

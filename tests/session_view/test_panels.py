@@ -163,3 +163,22 @@ def test_frame_cache_shares_one_frame_per_period():
     assert cache.get() == cache.get() == 1
     cache = FrameCache(lambda: made.append(1) or len(made), period_s=0.0)
     assert cache.get() != cache.get()
+
+
+def test_the_document_holds_the_frame_in_its_named_sources():
+    """The Bokeh document a browser gets, built without a server: its named sources carry the frame."""
+    from bokeh.document import Document
+
+    from session_view.page import make_document
+
+    v = view()
+    v.on_plan(PLAN.to_json())
+    v.on_sample(15 * S, 0.0)
+    v.on_landscape(encode_landscape([0.2] * 10, [0.2] * 10))
+    v.on_cost(1.5)
+    doc = Document()
+    make_document(FrameCache(v.frame, 0.25), 250)(doc)
+    assert doc.get_model_by_name("cost").data["J"] == [1.5]
+    assert doc.get_model_by_name("centers").data["g"] == [0.2] * 10
+    assert doc.get_model_by_name("beta").data["beta_l"] == [1.6, 1.6]
+    assert "T-1" in doc.get_model_by_name("session").text

@@ -82,48 +82,73 @@ def status_html(f: Frame) -> str:
     return "<br>".join(lines)
 
 
+def _plots(src: dict[str, Any]) -> tuple[list[Any], list[Any]]:
+    """The five plots on their sources, and the torque plot's ±limit lines."""
+    from bokeh.models import LinearAxis, Range1d, Span
+    from bokeh.palettes import Category10_10
+    from bokeh.plotting import figure
+
+    opts = dict(height=260, sizing_mode="stretch_width", tools="pan,wheel_zoom,box_zoom,reset,save")
+    pj = figure(title="J per evaluation stride (13), mean of the last M (14)", x_axis_label="stride",
+                y_axis_label="J [deg]", **opts)
+    pj.scatter("stride", "J", source=src["cost"], size=6, legend_label="J")
+    pj.line("stride", "Jbar", source=src["cost"], color="black", legend_label="mean of last M")
+    pj.line("stride", "beta_l", source=src["beta"], line_dash="dashed", color="green", legend_label="β_l")
+    pj.line("stride", "beta_u", source=src["beta"], line_dash="dashed", color="red", legend_label="β_u")
+    pg = figure(title="landscape g(φ) now (4), • = g at the kernel centres", x_axis_label="gait cycle [%]",
+                y_axis_label="g [1/deg]", **opts)
+    pg.line("phase_pct", "g", source=src["landscape"], line_width=2)
+    pg.scatter("phase_pct", "g", source=src["centers"], size=8, color="orange")
+    pk = figure(title="kernel values g(φ_i) over the strides (Fig. 6a)", x_axis_label="stride",
+                y_axis_label="g [1/deg]", **opts)
+    pk.multi_line("xs", "ys", source=src["kernels"], line_color="color")
+    pa = figure(title="ankle: θ_m and θ_d(φ̂), | heel strikes", x_axis_label="time before now [s]",
+                y_axis_label="angle [deg]", **opts)
+    pa.line("t", "theta_m", source=src["ankle"], legend_label="θ_m", color=Category10_10[0])
+    pa.line("t", "theta_d", source=src["ankle"], legend_label="θ_d(φ̂)", color=Category10_10[1])
+    pa.segment("t", "y0", "t", "y1", source=src["heel_strikes"], color="black")
+    pa.extra_y_ranges = {"phase": Range1d(0.0, 2.0 * math.pi)}
+    pa.add_layout(LinearAxis(y_range_name="phase", axis_label="φ̂ [rad]"), "right")
+    pa.line("t", "phi", source=src["ankle"], y_range_name="phase", color="gray", alpha=0.5, legend_label="φ̂")
+    pt = figure(title="torque command τ", x_axis_label="time before now [s]", y_axis_label="τ [N·m]", **opts)
+    pt.line("t", "tau", source=src["torque"])
+    limits = [Span(dimension="width", line_dash="dashed", line_color="red", visible=False) for _ in (1, -1)]
+    for s in limits:
+        pt.add_layout(s)
+    for p in (pj, pa):
+        p.legend.location = "top_left"
+        p.legend.click_policy = "hide"
+    return [pj, pg, pk, pa, pt], limits
+
+
+def _columns(f: Frame) -> dict[str, dict]:
+    """The frame's columns plus what only the drawing needs: heel-strike line ends, β over the J axis, colours."""
+    from bokeh.palettes import Viridis256
+
+    cols = dict(f.columns)
+    th = [x for x in cols.get("ankle", {}).get("theta_m", []) if math.isfinite(x)]
+    lo, hi = (min(th) - 2.0, max(th) + 2.0) if th else (-1.0, 1.0)
+    hs = cols.get("heel_strikes", {"t": []})["t"]
+    cols["heel_strikes"] = {"t": hs, "y0": [lo] * len(hs), "y1": [hi] * len(hs)}
+    strides = cols["cost"]["stride"]
+    span = [strides[0], strides[-1]] if strides else []
+    cols["beta"] = {"stride": span, "beta_l": [f.beta[0]] * len(span), "beta_u": [f.beta[1]] * len(span)}
+    n = len(cols["kernels"]["ys"])
+    cols["kernels"] = {**cols["kernels"], "color": [Viridis256[int(i * 255 / max(1, n - 1))] for i in range(n)]}
+    return cols
+
+
 def make_document(cache: FrameCache, period_ms: int) -> Callable[[Any], None]:
     """The Bokeh application function: build one browser's document and its redraw callback."""
 
     def build(doc: Any) -> None:
         from bokeh.layouts import column, gridplot, row
-        from bokeh.models import ColumnDataSource, Div, LinearAxis, Range1d, Span
-        from bokeh.palettes import Category10_10, Viridis256
-        from bokeh.plotting import figure
+        from bokeh.models import ColumnDataSource, Div
 
         src = {k: ColumnDataSource(data={c: list(v) for c, v in cols.items()}, name=k) for k, cols in EMPTY.items()}
-        opts = dict(height=260, sizing_mode="stretch_width", tools="pan,wheel_zoom,box_zoom,reset,save")
-        pj = figure(title="J per evaluation stride (13), mean of the last M (14)", x_axis_label="stride",
-                    y_axis_label="J [deg]", **opts)
-        pj.scatter("stride", "J", source=src["cost"], size=6, legend_label="J")
-        pj.line("stride", "Jbar", source=src["cost"], color="black", legend_label="mean of last M")
-        pj.line("stride", "beta_l", source=src["beta"], line_dash="dashed", color="green", legend_label="β_l")
-        pj.line("stride", "beta_u", source=src["beta"], line_dash="dashed", color="red", legend_label="β_u")
-        pg = figure(title="landscape g(φ) now (4), • = g at the kernel centres", x_axis_label="gait cycle [%]",
-                    y_axis_label="g [1/deg]", **opts)
-        pg.line("phase_pct", "g", source=src["landscape"], line_width=2)
-        pg.scatter("phase_pct", "g", source=src["centers"], size=8, color="orange")
-        pk = figure(title="kernel values g(φ_i) over the strides (Fig. 6a)", x_axis_label="stride",
-                    y_axis_label="g [1/deg]", **opts)
-        pk.multi_line("xs", "ys", source=src["kernels"], line_color="color")
-        pa = figure(title="ankle: θ_m and θ_d(φ̂), | heel strikes", x_axis_label="time before now [s]",
-                    y_axis_label="angle [deg]", **opts)
-        pa.line("t", "theta_m", source=src["ankle"], legend_label="θ_m", color=Category10_10[0])
-        pa.line("t", "theta_d", source=src["ankle"], legend_label="θ_d(φ̂)", color=Category10_10[1])
-        pa.segment("t", "y0", "t", "y1", source=src["heel_strikes"], color="black")
-        pa.extra_y_ranges = {"phase": Range1d(0.0, 2.0 * math.pi)}
-        pa.add_layout(LinearAxis(y_range_name="phase", axis_label="φ̂ [rad]"), "right")
-        pa.line("t", "phi", source=src["ankle"], y_range_name="phase", color="gray", alpha=0.5, legend_label="φ̂")
-        pt = figure(title="torque command τ", x_axis_label="time before now [s]", y_axis_label="τ [N·m]", **opts)
-        pt.line("t", "tau", source=src["torque"])
-        limits = [Span(dimension="width", line_dash="dashed", line_color="red", visible=False) for _ in (1, -1)]
-        for s in limits:
-            pt.add_layout(s)
-        for p in (pj, pa):
-            p.legend.location = "top_left"
-            p.legend.click_policy = "hide"
-        session, status = Div(name="session", sizing_mode="stretch_width"), Div(name="status",
-                                                                               sizing_mode="stretch_width")
+        (pj, pg, pk, pa, pt), limits = _plots(src)
+        session = Div(name="session", sizing_mode="stretch_width")
+        status = Div(name="status", sizing_mode="stretch_width")
         doc.add_root(column(row(session, status, sizing_mode="stretch_width"),
                             gridplot([[pj, pg], [pk, pa], [pt, None]], sizing_mode="stretch_width"),
                             sizing_mode="stretch_width"))
@@ -132,17 +157,7 @@ def make_document(cache: FrameCache, period_ms: int) -> Callable[[Any], None]:
 
         def redraw() -> None:
             f = cache.get()
-            cols = dict(f.columns)
-            th = [x for x in cols.get("ankle", {}).get("theta_m", []) if math.isfinite(x)]
-            lo, hi = (min(th) - 2.0, max(th) + 2.0) if th else (-1.0, 1.0)
-            hs = cols.get("heel_strikes", {"t": []})["t"]
-            cols["heel_strikes"] = {"t": hs, "y0": [lo] * len(hs), "y1": [hi] * len(hs)}
-            strides = cols["cost"]["stride"]
-            span = [strides[0], strides[-1]] if strides else []
-            cols["beta"] = {"stride": span, "beta_l": [f.beta[0]] * len(span), "beta_u": [f.beta[1]] * len(span)}
-            n = len(cols["kernels"]["ys"])
-            cols["kernels"] = {**cols["kernels"], "color": [Viridis256[int(i * 255 / max(1, n - 1))] for i in range(n)]}
-            for name, data in cols.items():
+            for name, data in _columns(f).items():
                 if sent.get(name) != data:
                     src[name].data = data
                     sent[name] = data

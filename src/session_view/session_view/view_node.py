@@ -61,7 +61,8 @@ class ViewNode(Node):
         # the estimator or the learner listens)
         self.joint_states_sub: Any = None
         sub(JointState, node_topic("/gait/phase"), self.on_phase, SAMPLE_QOS)
-        sub(JointState, node_topic("/orthosis/torque_command"), self.on_command, SAMPLE_QOS)
+        sub(JointState, node_topic("/orthosis/torque_command"),
+            self.ankle("/orthosis/torque_command", "effort", self.view.on_command), SAMPLE_QOS)
         sub(Header, node_topic("/orthosis/heel_strike"), self.on_heel_strike, EVENT_QOS)
         sub(DiagnosticArray, node_topic("/gait/stride"), self.on_stride, EVENT_QOS)
         sub(Float64, node_topic("/pi2aan/epoch_cost"), self.guard("/pi2aan/epoch_cost", self.view.on_cost), 100)
@@ -101,12 +102,17 @@ class ViewNode(Node):
         if n == 1 or n % 1000 == 0:
             self.get_logger().warning(f"{topic}: message not shown ({n} so far): {exc}")
 
-    def on_joint_states(self, msg: JointState) -> None:
-        try:
-            (theta,) = joint_values(msg, "ankle", "position")
-        except ValueError as exc:
-            return self.dropped("/orthosis/joint_states", exc)
-        self.view.on_sample(stamp_ns(msg.header.stamp), theta)
+    def ankle(self, topic: str, field: str, handle: Any):
+        """A JointState callback that hands (stamp, the ankle's ``field``) to ``handle``."""
+
+        def callback(msg: JointState) -> None:
+            try:
+                (value,) = joint_values(msg, "ankle", field)
+            except ValueError as exc:
+                return self.dropped(topic, exc)
+            handle(stamp_ns(msg.header.stamp), value)
+
+        return callback
 
     def on_phase(self, msg: JointState) -> None:
         try:
@@ -116,14 +122,8 @@ class ViewNode(Node):
         self.view.on_phase(stamp_ns(msg.header.stamp), phi)
         if self.joint_states_sub is None:
             self.joint_states_sub = self.create_subscription(
-                JointState, node_topic("/orthosis/joint_states"), self.on_joint_states, SAMPLE_QOS)
-
-    def on_command(self, msg: JointState) -> None:
-        try:
-            (tau,) = joint_values(msg, "ankle", "effort")
-        except ValueError as exc:
-            return self.dropped("/orthosis/torque_command", exc)
-        self.view.on_command(stamp_ns(msg.header.stamp), tau)
+                JointState, node_topic("/orthosis/joint_states"),
+                self.ankle("/orthosis/joint_states", "position", self.view.on_sample), SAMPLE_QOS)
 
     def on_heel_strike(self, msg: Header) -> None:
         self.view.on_heel_strike(stamp_ns(msg.stamp))
