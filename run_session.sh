@@ -111,6 +111,7 @@ YAML
 # values out of range, and the controller's tau_max against the plant's torque limit.
 check=() others=()
 for n in orthosis_sim orthosis_driver board_emulator; do others+=(--other-node "$n"); done
+[ $view = 1 ] || others+=(--other-node session_view)  # its overlay section, for a session without --view
 preflight() { check+=(--node "$1" "$2" "$3,$overlay"); }
 if [ "$plant" = sim ]; then
     preflight orthosis_sim orthosis_sim.sim_node "$cfg/orthosis_sim.yaml"

@@ -36,6 +36,7 @@ def test_help_and_bad_options():
     r = run("--rt-priority", "99")
     assert r.returncode == 2 and "--rt-priority must be 0 (off) or a SCHED_FIFO priority 1..98, not '99'" in r.stderr
     assert "--rt-priority N" in run("--help").stdout
+    assert "--view" in run("--help").stdout
 
 
 def test_bad_parameter_stops_the_session_naming_node_and_parameter(tmp_path):
