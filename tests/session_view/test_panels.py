@@ -83,6 +83,11 @@ def test_session_text_bout_time_left_and_on_time_as_the_analysis_counts_it():
     assert s["bout"] == "BSLN" and math.isnan(s["on_time_pct"])
     assert panels.session_text(PLAN, "", 60.0, [], "")["bout"] == "ended"
     assert panels.session_text(None, "", None, [], "")["bout"] == "—"
+    # in real time the clock is wall time: shown from the plan's start
+    late = Plan(PLAN.profile, tuple(type(b)(b.label, b.start + 1e9, b.end + 1e9, b.walking, b.assist,
+                                            b.analysis_start + 1e9) for b in PLAN.bouts))
+    s = panels.session_text(late, "T-1", 1e9 + 20.0, [], "")
+    assert s["now_s"] == pytest.approx(20.0) and s["plan"][1][1:3] == (10.0, 30.0) and s["bout"] == "T-1"
 
 
 def view(**cfg) -> SessionView:
@@ -182,3 +187,9 @@ def test_the_document_holds_the_frame_in_its_named_sources():
     assert doc.get_model_by_name("centers").data["g"] == [0.2] * 10
     assert doc.get_model_by_name("beta").data["beta_l"] == [1.6, 1.6]
     assert "T-1" in doc.get_model_by_name("session").text
+    assert doc.get_model_by_name("limits").data["hi"] == []  # no plant said its limit
+    v.on_command(15 * S, 0.5)
+    v.on_diagnostics([Status("/orthosis_driver", 0, "active", {"torque_limit_nm": "10.0"})])
+    doc = Document()
+    make_document(FrameCache(v.frame, 0.25), 250)(doc)
+    assert doc.get_model_by_name("limits").data == {"t": [0.0, 0.0], "hi": [10.0, 10.0], "lo": [-10.0, -10.0]}

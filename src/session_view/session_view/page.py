@@ -27,6 +27,7 @@ EMPTY = {
     "ankle": {"t": [], "theta_m": [], "theta_d": [], "phi": []},
     "heel_strikes": {"t": [], "y0": [], "y1": []},
     "torque": {"t": [], "tau": []},
+    "limits": {"t": [], "hi": [], "lo": []},
 }
 
 
@@ -82,9 +83,9 @@ def status_html(f: Frame) -> str:
     return "<br>".join(lines)
 
 
-def _plots(src: dict[str, Any]) -> tuple[list[Any], list[Any]]:
-    """The five plots on their sources, and the torque plot's ±limit lines."""
-    from bokeh.models import LinearAxis, Range1d, Span
+def _plots(src: dict[str, Any]) -> list[Any]:
+    """The five plots on their sources."""
+    from bokeh.models import LinearAxis, Range1d
     from bokeh.palettes import Category10_10
     from bokeh.plotting import figure
 
@@ -112,17 +113,17 @@ def _plots(src: dict[str, Any]) -> tuple[list[Any], list[Any]]:
     pa.line("t", "phi", source=src["ankle"], y_range_name="phase", color="gray", alpha=0.5, legend_label="φ̂")
     pt = figure(title="torque command τ", x_axis_label="time before now [s]", y_axis_label="τ [N·m]", **opts)
     pt.line("t", "tau", source=src["torque"])
-    limits = [Span(dimension="width", line_dash="dashed", line_color="red", visible=False) for _ in (1, -1)]
-    for s in limits:
-        pt.add_layout(s)
-    for p in (pj, pa):
+    pt.line("t", "hi", source=src["limits"], line_dash="dashed", color="red", legend_label="plant's limit")
+    pt.line("t", "lo", source=src["limits"], line_dash="dashed", color="red")
+    for p in (pj, pa, pt):
         p.legend.location = "top_left"
         p.legend.click_policy = "hide"
-    return [pj, pg, pk, pa, pt], limits
+    return [pj, pg, pk, pa, pt]
 
 
 def _columns(f: Frame) -> dict[str, dict]:
-    """The frame's columns plus what only the drawing needs: heel-strike line ends, β over the J axis, colours."""
+    """The frame's columns plus what only the drawing needs: heel-strike line ends, β over the J axis, the
+    plant's ±limit over the torque axis, colours."""
     from bokeh.palettes import Viridis256
 
     cols = dict(f.columns)
@@ -133,6 +134,9 @@ def _columns(f: Frame) -> dict[str, dict]:
     strides = cols["cost"]["stride"]
     span = [strides[0], strides[-1]] if strides else []
     cols["beta"] = {"stride": span, "beta_l": [f.beta[0]] * len(span), "beta_u": [f.beta[1]] * len(span)}
+    lim, t = f.torque["limit_nm"], cols["torque"]["t"]
+    ends = [t[0], t[-1]] if t and math.isfinite(lim) else []
+    cols["limits"] = {"t": ends, "hi": [lim] * len(ends), "lo": [-lim] * len(ends)}
     n = len(cols["kernels"]["ys"])
     cols["kernels"] = {**cols["kernels"], "color": [Viridis256[int(i * 255 / max(1, n - 1))] for i in range(n)]}
     return cols
@@ -146,7 +150,7 @@ def make_document(cache: FrameCache, period_ms: int) -> Callable[[Any], None]:
         from bokeh.models import ColumnDataSource, Div
 
         src = {k: ColumnDataSource(data={c: list(v) for c, v in cols.items()}, name=k) for k, cols in EMPTY.items()}
-        (pj, pg, pk, pa, pt), limits = _plots(src)
+        pj, pg, pk, pa, pt = _plots(src)
         session = Div(name="session", sizing_mode="stretch_width")
         status = Div(name="status", sizing_mode="stretch_width")
         doc.add_root(column(row(session, status, sizing_mode="stretch_width"),
@@ -161,10 +165,6 @@ def make_document(cache: FrameCache, period_ms: int) -> Callable[[Any], None]:
                 if sent.get(name) != data:
                     src[name].data = data
                     sent[name] = data
-            lim = f.torque["limit_nm"]
-            for s, sign in zip(limits, (1.0, -1.0)):
-                s.visible = math.isfinite(lim)
-                s.location = sign * lim if math.isfinite(lim) else None
             session.text, status.text = session_html(f), status_html(f)
 
         redraw()

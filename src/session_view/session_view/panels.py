@@ -35,9 +35,10 @@ def session_text(plan: Plan | None, state: str, now_s: float | None, modes: Sequ
                  mode: str) -> dict[str, object]:
     """The session panel: bout, time left, mode and its on-time so far in this bout, the plan.
 
-    ``now_s`` is the stamp of the newest sample (the session clock, sim time in lock-step). The
-    on-time is the analysis's share of the bout's [start, now) in intervention, on the same
-    mode timeline (a mode stamped with the newest sample when it arrived)."""
+    ``now_s`` is the stamp of the newest sample (the session clock: sim time in lock-step, wall
+    time in real time); times are shown from the plan's start. The on-time is the analysis's share
+    of the bout's [start, now) in intervention, on the same mode timeline (a mode stamped with the
+    newest sample when it arrived)."""
     out: dict[str, object] = {"state": state or "waiting for /session/state", "bout": "—", "time_left_s": math.nan,
                               "mode": mode or "—", "on_time_pct": math.nan, "plan": [], "profile": "",
                               "now_s": math.nan if now_s is None else now_s}
@@ -45,7 +46,10 @@ def session_text(plan: Plan | None, state: str, now_s: float | None, modes: Sequ
         return out
     bout = plan.bout_at(now_s) if now_s is not None else None
     out["profile"] = plan.profile
-    out["plan"] = [(b.label, b.start, b.end, b.assist, b is bout) for b in plan.bouts]
+    t0 = plan.start
+    out["plan"] = [(b.label, b.start - t0, b.end - t0, b.assist, b is bout) for b in plan.bouts]
+    if now_s is not None:
+        out["now_s"] = now_s - t0
     if bout is not None and now_s is not None:
         out["bout"] = bout.label
         out["time_left_s"] = bout.end - now_s
