@@ -44,6 +44,8 @@ FILES=(
     tests/safe_orthosis_driver/
     tests/session_bag/test_recorder_node.py
     tests/session_bag/test_player.py
+    tests/session_view/test_view_node.py
+    tests/session_view/test_view_browser.py
 )
 
 "$root/scripts/setup_venv.sh" >/dev/null
