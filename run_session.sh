@@ -218,7 +218,7 @@ while :; do
     set +e; wait -n -p done_pid "${pids[@]}"; rc=$?; set -e
     for i in "${!pids[@]}"; do [ "${pids[$i]}" = "$done_pid" ] && who="${names[$i]}"; done
     if [ "$who" = session_view ]; then  # the view is no part of the session: it ends, the session goes on
-        echo "run_session: session_view exited with status $rc; the session goes on (log: $logs/session_view.log)" >&2
+        echo "run_session: session_view exited with status $rc; the session goes on (log: $logs/session_view.log)"
         for i in "${!pids[@]}"; do [ "${pids[$i]}" = "$done_pid" ] && unset "pids[$i]" "names[$i]"; done
         continue
     fi
