@@ -93,9 +93,11 @@ def _js_template(names: list[str]) -> tuple[bytes, int]:
     return data, data.index(struct.pack("<d", marker))
 
 
-def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_seconds: float = 60.0) -> dict:
+def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_seconds: float | None = 60.0,
+                  by_bout: bool = False) -> dict:
     """Write the bag; return what the analysis must find (plan, on-time % and stiffest
-    intervention landscape per T). Bag time = the session clock, from t = 1 s."""
+    intervention landscape per T). Bag time = the session clock, from t = 1 s. ``by_bout``: a new
+    file at each walking bout after the first, as the recorder writes them (file k = k-th bout)."""
     from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Time as Time
     from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Float64 as Float64
     from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as Header
@@ -121,6 +123,8 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
         for b in plan.bouts:
             if b.start >= cfg.stop_s:
                 break
+            if by_bout and b.walking and b.label != plan.bouts[0].label:
+                w.roll()
             if b.label != plan.bouts[0].label:
                 w.write_msg("/session/state", String(data=b.label), ns(b.start))
             if not b.walking:

@@ -143,9 +143,12 @@ def test_damage_anywhere_fails_the_analysis_then_recover_repairs_it(good_bag, tm
         assert f"left out: {victim}: chunk at byte" in report, report
     assert (bag / f"{victim.name}.orig").exists()  # the original, kept
     assert all(check_file(f).ok for f in bag.glob("*.mcap"))  # recover's result passes the analysis's check
-    assert analyze([str(bag), "--out", str(out), "--no-figures"]) == 0
+    # a file with nothing intact is moved aside: the minute it held is gone, and the analysis says
+    # so (issue 27: it used to call the session complete); otherwise the repaired bag is whole
+    assert analyze([str(bag), "--out", str(out), "--no-figures"]) == (1 if damage == "cut8" else 0)
     err = capsys.readouterr().err
     assert f"pi2aan-analyze: note: {bag} was repaired by pi2aan-bag-recover" in err, err
+    assert ("partial session (bouts missing: T-3)" in err) == (damage == "cut8"), err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["sessions"]["T-1"]["rms_error_deg"] is not None
     assert list(summary["repaired_bags"]) == [str(bag)]  # and what it lost, in summary.json too

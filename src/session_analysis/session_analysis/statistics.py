@@ -71,13 +71,30 @@ class SessionResult:
 END_TOLERANCE_S = 0.5
 
 
+def recorded_s(t: np.ndarray, start: float, end: float, gap_s: float = END_TOLERANCE_S) -> float:
+    """Seconds of [start, end) the samples ``t`` (sorted) cover: the stretches between consecutive
+    samples less than ``gap_s`` apart. Whatever a bag lost (a bout's file cut or deleted, a chunk
+    left out), the time its samples would have covered is not counted."""
+    inside = t[int(np.searchsorted(t, start, "left")) : int(np.searchsorted(t, end, "left"))]
+    d = np.diff(inside)
+    return float(d[d < gap_s].sum())
+
+
+def missing_bouts(data: SessionData) -> list[str]:
+    """The walking bouts of the plan of which (next to) nothing was recorded: a session stopped
+    before them, or their samples lost from the bag (a bout's file cut or deleted), wherever they are."""
+    return [b.label for b in data.plan.bouts if b.walking and recorded_s(data.t, b.start, b.end) < END_TOLERANCE_S]
+
+
 def analyse_session(data: SessionData) -> SessionResult:
-    """Per-bout errors and the learner's course; bouts the recording does not reach (a session
-    stopped early, a killed recorder) are left out, a bout it reaches in part is cut to it."""
+    """Per-bout errors and the learner's course; bouts with no recorded samples (a session stopped
+    early, a killed recorder, a bout's file lost) are left out, a bout the recording ends inside
+    is cut to it."""
     t_last = float(data.t[-1]) if data.t.size else float("-inf")
+    missing = missing_bouts(data)
     bouts: dict[str, BoutResult] = {}
     for b in data.plan.bouts:
-        if not b.walking or b.start >= t_last:
+        if not b.walking or b.label in missing:
             continue
         a0 = b.analysis_start if b.start <= b.analysis_start < b.end else b.start + 0.1 * (b.end - b.start)
         err = stride_errors(data.t, data.theta, data.heel_strikes, target_for(data, b), a0, b.end)
@@ -95,7 +112,7 @@ def analyse_session(data: SessionData) -> SessionResult:
     g_mean: dict[str, list[float]] = {}
     t_bouts: dict[str, tuple[float, float]] = {}
     for b in data.plan.bouts:
-        if not b.label.startswith("T-") or b.start >= t_last:
+        if not b.label.startswith("T-") or b.label in missing:
             continue
         t_bouts[b.label] = (b.start, min(b.end, t_last))
         on_time[b.label] = 100.0 * on_time_fraction(data.modes, b.start, min(b.end, t_last))
@@ -107,8 +124,7 @@ def analyse_session(data: SessionData) -> SessionResult:
         ev = [e[2] for e in evaluations if b.start <= e[0] < b.end and e[3] == "intervention"]
         if ev:
             g_mean[b.label] = [float(x) for x in np.mean(ev, axis=0)]
-    walking = [b for b in data.plan.bouts if b.walking]
-    missing = [b.label for b in walking if b.start >= t_last]
+    walking = [b for b in data.plan.bouts if b.walking and b.label not in missing]
     truncated = [b.label for b in walking if b.start < t_last < b.end - END_TOLERANCE_S]
     stopped = next((text for _, text in reversed(data.states) if text.startswith("stopped")), "")
     return SessionResult(data.path, data.plan.profile, bouts, evaluations, on_time, g_max, g_mean, t_bouts, data.modes,

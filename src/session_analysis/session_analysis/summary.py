@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from session_bag.layout import BagError
-from session_bag.reader import DamagedBagError
+from session_bag.reader import DamagedBagError, UnsupportedStorageError
 
 from .session_data import load_session
 from .statistics import GroupResult, SessionResult, analyse_session, group_statistics
@@ -164,10 +164,18 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     def body() -> int:  # docs/cli.md: a damaged bag or a partial session fails (1); a path that is no bag is 2
+        seen: dict[Path, str] = {}
+        for b in args.bags:  # one bag is one subject: the same bag twice would count it twice
+            key = Path(b).resolve()
+            if key in seen:
+                raise ConfigError(f"{b}: the same bag as {seen[key]}; expected each subject's bag once")
+            seen[key] = b
         try:
             summary = analyse(args.bags, args.out, figures=not args.no_figures, skip_damaged=args.skip_damaged)
+        except UnsupportedStorageError as exc:
+            raise ConfigError(str(exc)) from None
         except DamagedBagError as exc:
-            raise Failed(str(exc)) from None
+            raise Failed(str(exc) + (" (or analyse with --skip-damaged)" if exc.skippable else "")) from None
         except BagError as exc:
             raise ConfigError(str(exc)) from None
         except OSError as exc:

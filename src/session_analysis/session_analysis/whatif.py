@@ -26,6 +26,7 @@ import numpy as np
 import yaml
 
 from session_bag.layout import BagError
+from session_bag.reader import UnsupportedStorageError
 
 from .session_data import load_session
 from .statistics import analyse_session
@@ -143,7 +144,10 @@ def whatif(bag: str | Path, variants: Sequence[dict[str, Any]], params_file: str
         "seed": seed,
         "limits": LIMITS,
         "recorded": {"intervention_on_time_pct": recorded.on_time_pct,
-                     "g_centers_max_intervention": recorded.g_max_intervention},
+                     "g_centers_max_intervention": recorded.g_max_intervention,
+                     "complete": recorded.complete, "missing_bouts": recorded.missing_bouts,
+                     "truncated_bouts": recorded.truncated_bouts, "stopped": recorded.stopped,
+                     **({"repaired": data.repaired} if data.repaired else {})},
         "runs": [
             {"name": r.name, "changes": r.changes, "intervention_on_time_pct": r.on_time_pct,
              "g_centers_max_intervention": r.g_max_intervention, "strides": r.strides,
@@ -218,10 +222,26 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"{args.bag}: no such bag directory; expected a rosbag2 bag (metadata.yaml + .mcap)")
         try:
             result = whatif(args.bag, variants, args.params_file, args.seed, args.out)
+        except UnsupportedStorageError as exc:
+            from gait_common.config import ConfigError
+
+            raise ConfigError(str(exc)) from None
         except BagError as exc:
             raise Failed(str(exc)) from None
         print(f"{len(result['runs'])} run(s) over {args.bag}; "
               f"wrote {Path(args.out) / 'whatif.json'}, whatif.md, whatif.png")
+        rec = result["recorded"]
+        if not rec["complete"]:  # the re-learning covers what was recorded: say what was not (docs/cli.md)
+            what = "; ".join(x for x in (
+                f"bouts missing: {', '.join(rec['missing_bouts'])}" if rec["missing_bouts"] else "",
+                f"cut short: {', '.join(rec['truncated_bouts'])}" if rec["truncated_bouts"] else "",
+                f"session manager: {rec['stopped']}" if rec["stopped"] else "",
+                f"repaired by pi2aan-bag-recover: {rec['repaired']}" if rec.get("repaired") else "") if x)
+            raise Failed(f"{args.bag}: partial session ({what}); expected the whole protocol (the re-learning "
+                         "covers only what was recorded)")
+        if rec.get("repaired"):
+            print(f"pi2aan-whatif: note: {args.bag} was repaired by pi2aan-bag-recover ({rec['repaired']})",
+                  file=sys.stderr)
 
     return run_main("pi2aan-whatif", body)
 

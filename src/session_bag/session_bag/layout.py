@@ -138,6 +138,37 @@ class FileInfo:
 
 
 
+def hold_bag(path: Path) -> int:
+    """Mark the bag as being written for as long as this process lives: an exclusive flock on the
+    bag directory (the kernel drops it when the writer closes or is killed). Returns the fd."""
+    import fcntl
+
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise BagError(f"{path}: another writer is recording into this bag; expected a bag of its own") from None
+    return fd
+
+
+def being_written(path: Path) -> bool:
+    """A live writer holds the bag (:func:`hold_bag`): its last file is open, not a killed one's."""
+    import fcntl
+
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)
+    return False
+
+
 def atomic_write(path: Path, text: str, fsync: bool) -> None:
     tmp = path.with_name(path.name + ".tmp")
     with open(tmp, "w", encoding="utf8") as fh:

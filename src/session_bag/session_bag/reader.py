@@ -12,7 +12,14 @@ if TYPE_CHECKING:  # numpy is imported where blocks are written
     pass
 
 from .integrity import Damage, check_file
-from .layout import MAGIC, METADATA, YAML_LOADER, BagError, typestore
+from .layout import MAGIC, METADATA, YAML_LOADER, BagError, being_written, typestore
+
+#: how a file the bag's metadata.yaml does not list is described (the start of its Damage.what)
+UNLISTED = "not listed in metadata.yaml"
+
+
+class UnsupportedStorageError(BagError):
+    """A valid rosbag2 bag in a storage other than MCAP (e.g. sqlite3): a usage error, not damage."""
 
 
 class DamagedBagError(BagError):
@@ -23,12 +30,12 @@ class DamagedBagError(BagError):
         self.path, self.files, self.damages = path, files, damages
         first = damages[0]
         more = f" (and {len(damages) - 1} more damaged part(s))" if len(damages) > 1 else ""
-        if first.what.startswith("truncated"):
+        if first.what.startswith(UNLISTED):
+            hint = f"expected every .mcap file listed in metadata.yaml; run: pi2aan-bag-recover {path}"
+        elif first.what.startswith("truncated"):
             hint = f"expected a closed MCAP file; run: pi2aan-bag-recover {path}"
         else:
             hint = f"expected an intact MCAP file; run: pi2aan-bag-recover {path}"
-            if self.skippable:
-                hint += " (or analyse with --skip-damaged)"
         super().__init__(f"{first.text()}{more}; {hint}")
 
     @property
@@ -142,9 +149,11 @@ def bag_files(path: str | Path, check: bool = True) -> list[Path]:
         raise BagError(f"{meta}: not valid YAML ({exc.__class__.__name__})") from None
     if not isinstance(data, dict) or "rosbag2_bagfile_information" not in data:
         raise BagError(f"{meta}: not rosbag2 metadata (no 'rosbag2_bagfile_information')")
-    files = data["rosbag2_bagfile_information"].get("relative_file_paths") or []
+    info = data["rosbag2_bagfile_information"]
+    bag_storage(path, info)
+    files = info.get("relative_file_paths") or []
     paths = [path / str(rel) for rel in (files if isinstance(files, list) else [])]
-    damages: list[Damage] = []
+    damages: list[Damage] = unlisted_files(path, paths)
     for fp in paths:
         if not fp.is_file():
             raise DamagedBagError(path, paths, [Damage(fp, "listed in metadata.yaml but missing", 0)])
@@ -157,6 +166,39 @@ def bag_files(path: str | Path, check: bool = True) -> list[Path]:
     if damages:
         raise DamagedBagError(path, paths, damages)
     return paths
+
+
+def bag_storage(path: Path, info: Any = None) -> None:
+    """Refuse a bag whose metadata.yaml names a storage other than MCAP (a sqlite3 bag is valid,
+    only not ours to read): UnsupportedStorageError, a usage error, never "damaged"."""
+    if info is None:
+        try:
+            info = yaml.load((path / METADATA).read_text(), Loader=YAML_LOADER)["rosbag2_bagfile_information"]
+        except Exception:
+            return  # no readable metadata: the readers and recover say so themselves
+    storage = info.get("storage_identifier", "mcap") if isinstance(info, dict) else "mcap"
+    if storage != "mcap":
+        raise UnsupportedStorageError(
+            f"{path / METADATA}: unsupported storage {str(storage)!r}; expected a rosbag2 bag on MCAP "
+            f"(storage_identifier: mcap), e.g. converted with: rosbags-convert --src {path} --dst {path}-mcap "
+            "--dst-storage mcap")
+
+
+def unlisted_files(path: Path, listed: list[Path]) -> list[Damage]:
+    """The .mcap files in the bag directory that metadata.yaml does not list: the file a killed
+    recorder had open (metadata.yaml is rewritten after each file closes). Their data is not lost:
+    pi2aan-bag-recover adds what is intact of them, so a reader says so rather than "missing"."""
+    if being_written(path):  # a live writer's open file: the closed ones are the bag so far
+        return []
+    known = {p.name for p in listed}
+    out = []
+    for fp in sorted(path.glob("*.mcap")):
+        if fp.name in known or not fp.is_file():
+            continue
+        closed = check_file(fp).ok
+        state = "closed" if closed else "unclosed (no footer: its writer was killed)"
+        out.append(Damage(fp, f"{UNLISTED}, {state}, {fp.stat().st_size} bytes of recorded data", 0))
+    return out
 
 
 def custom_data(path: str | Path) -> dict[str, str]:

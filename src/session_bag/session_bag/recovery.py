@@ -35,6 +35,7 @@ from .layout import (
     metadata_text,
     rosbag2_record,
 )
+from .reader import UnsupportedStorageError, bag_storage
 
 _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_DATA_END = 0x03, 0x04, 0x05, 0x06, 0x0F
 CHUNK_NS = 1_000_000_000  # chunks of about a second in a rewritten file, as the recorder writes them
@@ -42,7 +43,8 @@ CHUNK_NS = 1_000_000_000  # chunks of about a second in a rewritten file, as the
 
 @dataclass
 class RecoverReport:
-    """What :func:`recover` found and did."""
+    """What :func:`recover` found and did. ``changes`` is every change it made to the bag, one line
+    each; they are recorded in metadata.yaml (``custom_data.pi2aan_recovered``) for the analysis."""
 
     path: Path
     files: list[str] = field(default_factory=list)
@@ -50,21 +52,19 @@ class RecoverReport:
     dropped: list[str] = field(default_factory=list)  # files with nothing intact (moved aside)
     damaged: list[str] = field(default_factory=list)  # one line per damaged part left out
     backups: list[str] = field(default_factory=list)  # the originals of what was rewritten or moved
+    changes: list[str] = field(default_factory=list)
     message_count: int = 0
     duration_s: float = 0.0
 
     @property
     def intact(self) -> bool:
-        return not (self.salvaged or self.dropped)
+        return not self.changes
 
     def text(self) -> str:
         state = "intact, nothing to repair" if self.intact else "repaired"
         lines = [f"{self.path}: {state}: {len(self.files)} file(s), {self.message_count} messages, "
                  f"{self.duration_s:.3f} s"]
-        for name, n in self.salvaged.items():
-            lines.append(f"  {name}: rewritten from its intact chunks, {n} messages kept")
-        for name in self.dropped:
-            lines.append(f"  {name}: nothing intact, moved aside")
+        lines += [f"  {line}" for line in self.changes]
         for line in self.damaged:
             lines.append(f"  left out: {line}")
         for name in self.backups:
@@ -278,12 +278,60 @@ def _scan(path: Path) -> tuple[dict[str, dict[str, Any]], FileInfo]:
     return topics, FileInfo(path.name, st.message_start_time, st.message_end_time, st.message_count)
 
 
+def _listed(text: str | None) -> tuple[list[str] | None, dict[str, str]]:
+    """The files and custom data an old metadata.yaml lists (None: it is missing or unreadable)."""
+    if text is None:
+        return None, {}
+    try:
+        info = yaml.load(text, Loader=YAML_LOADER)["rosbag2_bagfile_information"]
+        files = [str(f) for f in info.get("relative_file_paths") or []]
+        custom = {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+    except Exception:
+        return None, {}
+    return files, custom
+
+
+def _write_metadata(path: Path, report: RecoverReport, topics: dict[str, TopicInfo], files: list[FileInfo],
+                    names: list[str]) -> None:
+    """metadata.yaml from the files on disk; every change to the bag's list of files is a change of
+    the report, and all of them are added to ``custom_data.pi2aan_recovered`` (earlier repairs kept)."""
+    meta = path / METADATA
+    old_text = meta.read_text(errors="replace") if meta.exists() else None
+    listed, custom = _listed(old_text)
+    if listed is None:
+        report.changes.append(f"{METADATA}: rebuilt from the files on disk (it was "
+                              f"{'missing' if old_text is None else 'unreadable'})")
+    else:
+        for name in listed:
+            if name not in names:
+                report.changes.append(f"{name}: listed in {METADATA} but not in the bag: dropped from the list; "
+                                      "its messages are lost")
+        for f in files:
+            if f.path not in listed:
+                report.changes.append(f"{f.path}: not listed in {METADATA} (the open file of a killed recorder): "
+                                      f"added, {f.count} messages")
+    if report.changes:
+        stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        note = f"{stamp}: " + "; ".join(report.changes + [f"left out: {d}" for d in report.damaged])
+        earlier = custom.get("pi2aan_recovered")
+        custom["pi2aan_recovered"] = f"{earlier} | {note}" if earlier else note
+    text = metadata_text(list(topics.values()), files, custom)
+    if text != old_text:
+        if old_text is not None:
+            backup = _backup_name(meta)
+            os.replace(meta, backup)
+            report.backups.append(backup.name)
+        atomic_write(meta, text, True)
+
+
 def recover(path: str | Path) -> RecoverReport:
     """Make a bag whole: rewrite damaged or truncated MCAP files from their intact chunks, rebuild
     metadata.yaml from the files on disk. Raises BagError, changing nothing, if it cannot."""
     path = Path(path)
     if not path.is_dir():
         raise BagError(f"{path}: not a bag directory; expected a rosbag2 bag (metadata.yaml + .mcap files)")
+    if (path / METADATA).is_file():  # a bag in another storage is not damage: nothing to recover
+        bag_storage(path)
     names = sorted((p.name for p in path.glob("*.mcap")), key=_file_index)
     if not names:
         raise BagError(f"{path}: no .mcap files to recover; expected a rosbag2 bag on MCAP")
@@ -299,9 +347,10 @@ def recover(path: str | Path) -> RecoverReport:
         lines = "; ".join(d.text() for _, c, _ in plan for d in c.damages[:1])
         raise BagError(f"{path}: cannot repair: no file has an intact chunk ({lines}); expected at least one "
                        "readable chunk")
-    for name, _, s in plan:
+    for name, chk, s in plan:
         if s is None:
             continue
+        why = chk.damages[0].what if chk.damages else "damaged"
         fp = path / name
         tmp = fp.with_name(fp.name + ".recovering")
         kept = _rewrite(fp, s, tmp)
@@ -313,6 +362,8 @@ def recover(path: str | Path) -> RecoverReport:
             tmp.unlink(missing_ok=True)
             os.replace(fp, backup)
             report.dropped.append(name)
+            report.changes.append(f"{name}: moved aside as {backup.name}: nothing intact in it ({why}); "
+                                  "its messages are lost")
         else:
             again = check_file(tmp)
             if not again.ok:  # never expected: say so rather than replace a file with a bad one
@@ -321,6 +372,8 @@ def recover(path: str | Path) -> RecoverReport:
             os.replace(fp, backup)
             os.replace(tmp, fp)
             report.salvaged[name] = kept
+            report.changes.append(f"{name}: rewritten from its intact chunks, {kept} messages kept ({why}); "
+                                  f"the original kept as {backup.name}")
         report.backups.append(backup.name)
     topics: dict[str, TopicInfo] = {}
     files: list[FileInfo] = []
@@ -337,23 +390,7 @@ def recover(path: str | Path) -> RecoverReport:
             else:
                 t.count += d["count"]
                 t.qos = d["qos"] or t.qos  # the latest file knows the most publishers
-    meta = path / METADATA
-    old_text = meta.read_text(errors="replace") if meta.exists() else None
-    custom: dict[str, str] = {}
-    try:
-        custom = dict(yaml.load(old_text, Loader=YAML_LOADER)["rosbag2_bagfile_information"].get("custom_data") or {})
-    except Exception:
-        pass
-    if not report.intact:
-        custom["pi2aan_recovered"] = (time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()) + ": "
-                                      + "; ".join(report.damaged or ["truncated files rewritten"]))[:2000]
-    text = metadata_text(list(topics.values()), files, custom)
-    if text != old_text:
-        if old_text is not None:
-            backup = _backup_name(meta)
-            os.replace(meta, backup)
-            report.backups.append(backup.name)
-        atomic_write(meta, text, True)
+    _write_metadata(path, report, topics, files, names)
     report.files = [f.path for f in files]
     report.message_count = sum(f.count for f in files)
     if files:
@@ -386,6 +423,8 @@ def main(argv: list[str] | None = None) -> int:
         for b in args.bags:
             try:
                 print(recover(b).text())
+            except UnsupportedStorageError as exc:
+                raise ConfigError(str(exc)) from None
             except BagError as exc:
                 print(f"pi2aan-bag-recover: {exc}", file=sys.stderr)
                 code = 1

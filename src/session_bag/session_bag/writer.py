@@ -43,6 +43,7 @@ from .layout import (
     TopicInfo,
     atomic_write,
     dump_qos,
+    hold_bag,
     latched_qos,
     metadata_text,
     rosbag2_record,
@@ -86,6 +87,7 @@ class BagWriter:
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise BagError(f"{self.path}: cannot create the bag directory: {exc}") from None
+        self._hold: int | None = hold_bag(self.path)  # readers tell our open file from a killed writer's
         self.split_ns = int(split_seconds * 1e9) if split_seconds is not None else None
         self.chunk_ns = int(chunk_seconds * 1e9)
         self.chunk_bytes = int(chunk_bytes)
@@ -309,6 +311,9 @@ class BagWriter:
             self._worker.join()
         self._write_metadata()
         self._closed = True
+        if self._hold is not None:
+            os.close(self._hold)
+            self._hold = None
         if self._worker_error is not None:
             raise BagError(f"{self.path}: closing an MCAP file failed: {self._worker_error}")
 
