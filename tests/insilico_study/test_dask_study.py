@@ -124,7 +124,7 @@ def test_dask_study_equals_the_local_one_and_survives_a_killed_worker(tmp_path, 
     assert timing["engine"] == "dask" and timing["subjects_run"] == 4
     assert sorted(p["subject"] for p in timing["per_subject"]) == [0, 1, 2, 3]  # each exactly once
     assert sorted(p.name for p in (out / "bags").iterdir()) == [f"subject_{i:02d}" for i in range(4)]
-    assert sorted(p.name for p in (out / "subjects").iterdir()) == [f"subject_{i:02d}.pkl" for i in range(4)]
+    assert sorted(p.name for p in (out / "subjects").iterdir()) == [f"subject_{i:02d}.json" for i in range(4)]
 
 
 def test_a_scheduler_nobody_runs_is_a_clear_error(tmp_path):

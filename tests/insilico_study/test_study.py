@@ -67,7 +67,7 @@ def test_resume_runs_only_the_missing_subjects_and_gives_the_same_summary(tmp_pa
     run_study("pi2aan", 3, 5, tmp_path, workers=1, **kw)
     first = (tmp_path / "summary.json").read_bytes()
     # an interrupted run: subject 1's analysis never written, subject 2's bag left half-written
-    (tmp_path / "subjects" / "subject_01.pkl").unlink()
+    (tmp_path / "subjects" / "subject_01.json").unlink()
     import shutil
 
     shutil.rmtree(tmp_path / "bags" / "subject_02")
@@ -100,7 +100,7 @@ def test_a_failing_subject_is_named_and_the_study_is_incomplete(tmp_path, monkey
     with pytest.raises(study.StudyIncomplete, match="subject_01: FloatingPointError: the plant diverged"):
         run_study("none", 2, 1, tmp_path, workers=1, overrides=TINY, figures=False, progress=False)
     assert not (tmp_path / "summary.json").exists()
-    assert (tmp_path / "subjects" / "subject_00.pkl").exists()  # the good subject is kept for --resume
+    assert (tmp_path / "subjects" / "subject_00.json").exists()  # the good subject is kept for --resume
     rc = study.run_command("pi2aan-study", lambda: run_study("none", 2, 1, tmp_path, workers=1, overrides=TINY,
                                                              figures=False, progress=False, resume=True))
     assert rc == 1

@@ -11,10 +11,12 @@ Dask cluster (``--scheduler`` / ``--cluster``). Each subject is seeded by its jo
 
 Each task writes its subject's bag under ``out/bags`` (a shared filesystem on a cluster: the
 workers write, the client reads nothing but the returned analysis) and its analysis to
-``out/subjects/<subject>.pkl``. The bag is written under a temporary name and renamed when it is
-complete, and the analysis file is written after it, so a subject is either complete (both exist)
-or absent; ``--resume`` re-runs only the absent ones. A subject that fails is named with its error,
-and the study is then incomplete: no summary is written and the command exits 1.
+``out/subjects/<subject>.json``. The bag (one file per walking bout, named after it, as the
+recorder writes it) is written in a temporary folder and moved into place when it is complete, and
+the result file is written after it, so a subject is either complete (both exist) or absent;
+``--resume`` re-runs only the absent ones, after checking the result's checksum and its bag's.
+A subject that fails is named with its error, and the study is then incomplete: no summary is
+written and the command exits 1.
 
     pi2aan-study --learner pi2aan --subjects 10 --seed 1 --profile short --out results/study
 """
@@ -26,7 +28,6 @@ import dataclasses
 import hashlib
 import json
 import os
-import pickle
 import shutil
 import sys
 import time
@@ -88,24 +89,22 @@ class SubjectJob:
 
 
 def result_path(job: SubjectJob) -> Path:
-    """Where the task leaves the subject's analysis: ``<out>/subjects/<subject>.pkl``."""
-    return Path(job.bag).parent.parent / "subjects" / f"{job.name}.pkl"
+    """Where the task leaves the subject's result: ``<out>/subjects/<subject>.json``."""
+    return Path(job.bag).parent.parent / "subjects" / f"{job.name}.json"
 
 
 def run_subject(job: SubjectJob, report: Callable[[float], None] | None = None) -> dict[str, Any]:
-    """The task: record the subject's bag (under a temporary name, renamed when complete), then
-    write its analysis next to the other subjects'. Returns what it wrote."""
+    """The task: record the subject's bag (in a temporary folder, moved into place when complete),
+    then write its result next to the other subjects'. Returns what it wrote."""
     final = Path(job.bag)
-    tmp = final.with_name(f".{final.name}.partial-{os.getpid()}-{os.urandom(4).hex()}")
+    tmp_dir = final.with_name(f".{final.name}.partial-{os.getpid()}-{os.urandom(4).hex()}")
+    tmp = tmp_dir / final.name  # the bag's files are named after the bag: subject_00_<k>.mcap
     try:
         stats = record_subject(job, report, bag=tmp)
-        if final.exists():  # a worker that was lost after its rename: the same bits, keep one
-            shutil.rmtree(tmp)
-        else:
+        if not final.exists():  # else a worker that was lost after its rename: the same bits, keep one
             os.replace(tmp, final)
     finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+        shutil.rmtree(tmp_dir, ignore_errors=True)
     # the bag as the study names it, relative to --out: the summary is the same bits wherever the
     # study ran (another folder, a cluster's shared filesystem)
     stats["bag"] = str(Path("bags") / final.name)
@@ -113,24 +112,61 @@ def run_subject(job: SubjectJob, report: Callable[[float], None] | None = None) 
     res = result_path(job)
     res.parent.mkdir(parents=True, exist_ok=True)
     part = res.with_name(f".{res.name}.partial-{os.getpid()}")
-    part.write_bytes(pickle.dumps({"fingerprint": job.fingerprint(), "stats": stats}))
+    part.write_text(subject_record(job, stats, final))
     os.replace(part, res)
     return stats
 
 
+#: the subject result's format: JSON (it cannot run code, unlike a pickle), checked on --resume
+RESULT_FORMAT = "pi2aan-study-subject/1"
+
+
+def _digest(record: dict[str, Any]) -> str:
+    return hashlib.sha256(json.dumps(record, sort_keys=True, allow_nan=True).encode()).hexdigest()
+
+
+def _bag_digests(bag: Path) -> dict[str, str]:
+    return {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in sorted(bag.iterdir()) if f.is_file()}
+
+
+def subject_record(job: SubjectJob, stats: dict[str, Any], bag: Path) -> str:
+    """The subject's result file: its run statistics, the job's fingerprint, the SHA-256 of each
+    file of its bag, and a SHA-256 of all that. The analysis itself is not stored: on --resume it
+    is made again from the bag these digests check, by the same code, so it is the same bits."""
+    record = {"format": RESULT_FORMAT, "fingerprint": job.fingerprint(), "bag_files": _bag_digests(bag),
+              "stats": {k: v for k, v in stats.items() if k != "result"}}
+    return json.dumps({**record, "sha256": _digest(record)}, indent=1)  # the stats in their order
+
+
 def _load_done(job: SubjectJob) -> dict[str, Any] | None:
-    """A complete subject's stats (bag and analysis both there), else None."""
+    """A complete subject's stats (bag and result both there, both as written), else None; a
+    damaged or foreign result raises ValueError naming it, in one line."""
+    from session_analysis.session_data import load_session
+    from session_analysis.statistics import analyse_session
+
     res = result_path(job)
-    if not (res.is_file() and Path(job.bag).is_dir()):
+    bag = Path(job.bag)
+    if not (res.is_file() and bag.is_dir()):
         return None
+    again = f"expected the file {job.name}'s task wrote; delete it to run {job.name} again"
     try:
-        done = pickle.loads(res.read_bytes())
-    except Exception as exc:
-        raise ValueError(f"{res}: unreadable ({exc}); delete it to re-run {job.name}") from None
-    if done.get("fingerprint") != job.fingerprint():
+        record = json.loads(res.read_text())
+        ok = isinstance(record, dict) and record.get("format") == RESULT_FORMAT
+        checksum = record.pop("sha256", None) if ok else None
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{res}: not a study result (not JSON: {type(exc).__name__}); {again}") from None
+    if not ok:
+        raise ValueError(f"{res}: not a study result (format is not {RESULT_FORMAT!r}); {again}")
+    if checksum != _digest(record):
+        raise ValueError(f"{res}: damaged (its SHA-256 does not match its content); {again}")
+    if record["fingerprint"] != job.fingerprint():
         raise ValueError(f"{res}: made with other settings or parameter files than this study's; "
                          "expected the same command and config (use a new --out)")
-    return done["stats"]
+    if record["bag_files"] != _bag_digests(bag):
+        raise ValueError(f"{bag}: its files changed after its result was written; {again}")
+    stats = dict(record["stats"])
+    stats["result"] = dataclasses.replace(analyse_session(load_session(bag)), path=Path(stats["bag"]))
+    return stats
 
 
 def record_subject(job: SubjectJob, report: Callable[[float], None] | None = None,
@@ -161,7 +197,7 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
     report_every = int(PROGRESS_EVERY_S * 1e9)
     next_report = [report_every]
     t_start = time.perf_counter()
-    with BagWriter(bag_path, split_seconds=60.0, fsync=False) as w:
+    with BagWriter(bag_path, split_seconds=None, fsync=False) as w:
         w.add_topic("/session/plan", "std_msgs/msg/String", latched=True)
         w.add_topic("/session/state", "std_msgs/msg/String", latched=True)
         w.add_topic(TARGET_TOPIC, "std_msgs/msg/Float64MultiArray", latched=True)
@@ -172,7 +208,7 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
         # up to JS_BLOCK samples (cdr.joint_state_payloads + BagWriter.write_block). The other
         # messages are written as they happen, so within an MCAP file the topics interleave out of
         # stamp order; readers order by log time (rosbags sorts each chunk and merges the chunks).
-        # Before a message that opens the next file the buffer is written, so that every file
+        # Before a walking bout opens the next file the buffer is written, so that every file
         # holds exactly the messages of its time range, as with one write per sample.
         js: tuple[list[int], list[float], list[float], list[float]] = ([], [], [], [])
         ns_, pos_, vel_, eff_ = (x.append for x in js)
@@ -186,12 +222,10 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
                     x.clear()
 
         def write(topic: str, msg: Any, ns: int) -> None:
-            first = w.open_file_first_ns
-            if first is not None and ns - first >= w.split_ns:
-                flush()  # this message opens the next file: the buffered samples belong to this one
             w.write_msg(topic, msg, ns)
 
         written_events = 0
+        walked = [False]  # a walking bout has begun (the next one opens a new file)
         last_bout: Any = False  # no bout seen yet (None is the rest)
         target_written = False
         rate = cfg.sim.sample_rate_hz
@@ -205,6 +239,10 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
                 next_report[0] += report_every
                 report(ns * 1e-9)
             if bout is not last_bout:
+                if bout is not None and bout.walking and walked[0]:
+                    flush()  # a file per walking bout, as the recorder writes one (split_by_bout)
+                    w.roll()
+                walked[0] = walked[0] or (bout is not None and bout.walking)
                 last_bout = bout
                 write("/session/state", String(data=bout.label if bout is not None else "rest"), ns)
             if not target_written and loop.target_done:
