@@ -10,20 +10,44 @@ SIGINT/SIGTERM is its normal, clean stop: 0).
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import NoReturn
 
 from .config import ConfigError
 
-__all__ = ["OK", "FAILED", "USAGE", "SIGINT_EXIT", "SIGTERM_EXIT", "ArgumentParser", "Failed", "run_main"]
+__all__ = ["OK", "FAILED", "USAGE", "SIGINT_EXIT", "SIGTERM_EXIT", "ArgumentParser", "Failed", "run_main",
+           "writable_folder"]
 
 OK, FAILED, USAGE, SIGINT_EXIT, SIGTERM_EXIT = 0, 1, 2, 130, 143
 
 
 class Failed(Exception):
     """The run failed or its result is incomplete (exit 1); the message names what."""
+
+
+def writable_folder(path: str | os.PathLike[str], option: str = "--out") -> None:
+    """Refuse an output folder that cannot be made or written (an existing file, a read-only or
+    virtual filesystem) with a ConfigError, before any work starts; it creates nothing."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(f"{option} {path}: exists and is not a folder; expected a folder to write into")
+    probe = p
+    while not probe.exists():  # the nearest existing ancestor must be a folder we may write in
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(f"{option} {path}: {probe} is not a folder; expected a folder to write into")
+    if not os.access(probe, os.W_OK | os.X_OK) or _virtual(probe):
+        raise ConfigError(f"{option} {path}: {probe} is not writable; expected a folder to write into")
+
+
+def _virtual(path: Path) -> bool:
+    """/proc and /sys: writable to root, but no place for files."""
+    parts = path.resolve().parts
+    return len(parts) > 1 and parts[1] in ("proc", "sys")
 
 
 class _Terminated(BaseException):

@@ -22,7 +22,7 @@ import numpy as np
 from gait_common.cli import ArgumentParser
 
 from .engine import Engine, EngineSpec, make_engine
-from .study import ROOT_CONFIG, add_engine_arguments, engine_spec, run_command, run_study
+from .study import ROOT_CONFIG, add_engine_arguments, check_out, engine_spec, run_command, run_study
 
 __all__ = ["LEARNERS", "EXTENSIONS", "LEARNER_SETS", "compare_learners", "compare_main"]
 
@@ -136,6 +136,9 @@ def compare_main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", required=True, metavar="DIR", help="output folder (one study per learner, comparison.md)")
     add_engine_arguments(ap)
     a = ap.parse_args(argv)
+    if a.subjects < 1:
+        ap.error(f"--subjects must be >= 1, not {a.subjects}")
+    check_out(ap, a.out)
 
     def body() -> None:
         with make_engine(engine_spec(a)) as eng:

@@ -233,6 +233,56 @@ def make_cluster(kind: str, config: dict[str, Any], workers: int | None) -> Any:
     return cluster
 
 
+#: how long the scheduler's address may take to accept a connection, and then to greet (a Dask
+#: scheduler sends its handshake as soon as it accepts: microseconds on a LAN)
+CONNECT_S = 10.0
+HANDSHAKE_S = 10.0
+
+
+def probe_scheduler(address: str, connect_s: float = CONNECT_S, handshake_s: float = HANDSHAKE_S) -> None:
+    """Check that a Dask scheduler answers at ``tcp://HOST:PORT`` before distributed's Client is
+    made (which waits forever on a server that accepts and says nothing, e.g. an HTTP port):
+    ValueError in one line, within ``connect_s + handshake_s``. Other schemes are left to Dask."""
+    import socket
+
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme != "tcp":
+        return
+    host, _, port_text = rest.rpartition(":")
+    host = host.strip("[]")
+    if not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise ValueError(f"--scheduler {address}: expected a Dask scheduler's address tcp://HOST:PORT")
+    where = f"--scheduler {address}"
+    try:
+        sock = socket.create_connection((host, int(port_text)), timeout=connect_s)
+    except socket.gaierror as exc:
+        raise ValueError(f"{where}: unknown host {host!r} ({exc.strerror}); "
+                         "expected a Dask scheduler's address") from None
+    except TimeoutError:
+        raise ValueError(f"{where}: no answer within {connect_s:.0f} s (unroutable or filtered); "
+                         "expected a running Dask scheduler") from None
+    except OSError as exc:
+        raise ValueError(f"{where}: cannot connect ({exc.strerror or exc}); "
+                         "expected a running Dask scheduler") from None
+    with sock:
+        sock.settimeout(handshake_s)
+        try:
+            greeting = sock.recv(256)
+        except TimeoutError:
+            greeting = None
+        except OSError as exc:
+            raise ValueError(f"{where}: the connection failed ({exc.strerror or exc}); "
+                             "expected a Dask scheduler") from None
+    if greeting is None:
+        raise ValueError(f"{where}: something listens there but sent no Dask handshake within {handshake_s:.0f} s "
+                         "(another server, e.g. HTTP or the dashboard); expected a Dask scheduler's port (8786)")
+    if b"pickle-protocol" not in greeting and b"compression" not in greeting:
+        raise ValueError(f"{where}: it answered, but not as a Dask scheduler ({greeting[:16]!r}); "
+                         "expected a Dask scheduler's port (8786)")
+
+
 class DaskEngine(Engine):
     """The workers of a Dask cluster, through a scheduler address or a cluster object."""
 
@@ -242,6 +292,8 @@ class DaskEngine(Engine):
         from distributed import Client
 
         self._cluster = cluster
+        if scheduler:
+            probe_scheduler(scheduler)
         try:
             self.client = Client(scheduler if scheduler else cluster, timeout=timeout_s)
         except OSError as exc:

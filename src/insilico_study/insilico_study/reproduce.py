@@ -39,7 +39,7 @@ from training_session.protocol import make_plan
 from .closed_loop import load_closed_loop_config
 from .engine import Engine, EngineSpec, make_engine
 from .phase_floor import measure_phase_floor
-from .study import ROOT_CONFIG, add_engine_arguments, engine_spec, run_command, run_study
+from .study import ROOT_CONFIG, add_engine_arguments, check_out, engine_spec, run_command, run_study
 
 __all__ = ["READINGS", "FINDINGS", "findings", "reproduce", "main"]
 
@@ -174,6 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
+    check_out(ap, a.out)
 
     def body() -> None:
         with make_engine(engine_spec(a)) as eng:

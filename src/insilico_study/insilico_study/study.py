@@ -38,7 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from gait_common.cli import ArgumentParser
+from gait_common.cli import ArgumentParser, writable_folder
+from gait_common.config import ConfigError
 
 from .closed_loop import ClosedLoop, load_closed_loop_config
 from .engine import Engine, EngineSpec, make_engine
@@ -46,7 +47,7 @@ from .progress import StudyProgress
 
 __all__ = ["SubjectJob", "StudyIncomplete", "StudyRun", "record_subject", "run_subject", "prepare_study",
            "run_subjects", "finish_study", "run_study",
-           "main", "add_engine_arguments", "engine_spec", "run_command"]
+           "main", "add_engine_arguments", "check_out", "engine_spec", "run_command"]
 
 ROOT_CONFIG = Path(__file__).resolve().parents[3] / "config"
 JS_BLOCK = 2000  # joint states per block write: 20 s at 100 Hz
@@ -169,6 +170,14 @@ def _load_done(job: SubjectJob) -> dict[str, Any] | None:
     return stats
 
 
+def job_config(job: SubjectJob) -> Any:
+    """The subject's closed-loop configuration (ConfigError naming the parameter if it is bad)."""
+    over = {k: dict(v) for k, v in (job.overrides or {}).items()}
+    over.setdefault("learner", {})["learner"] = job.learner
+    over.setdefault("sim", {}).update(subject_index=job.subject_index, population_seed=job.seed)
+    return load_closed_loop_config(job.config_dir, job.profile, job.seed + job.subject_index, overrides=over)
+
+
 def record_subject(job: SubjectJob, report: Callable[[float], None] | None = None,
                    bag: str | Path | None = None) -> dict[str, Any]:
     """Run one subject through the protocol and write its session bag (at ``bag``, by default the
@@ -184,10 +193,7 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
     from session_bag.layout import multiarray_record
     from session_bag.writer import BagWriter
 
-    over = {k: dict(v) for k, v in (job.overrides or {}).items()}
-    over.setdefault("learner", {})["learner"] = job.learner
-    over.setdefault("sim", {}).update(subject_index=job.subject_index, population_seed=job.seed)
-    cfg = load_closed_loop_config(job.config_dir, job.profile, job.seed + job.subject_index, overrides=over)
+    cfg = job_config(job)
     seed = job.seed * 1000 + job.subject_index
 
     def stamp(ns: int) -> Any:
@@ -320,9 +326,15 @@ def prepare_study(learner: str, subjects: int, seed: int, out: str | Path, profi
 
     out = Path(out)
     plan_s = make_plan(load_closed_loop_config(config_dir, profile, overrides=overrides).profile).end
-    (out / "bags").mkdir(parents=True, exist_ok=True)
     jobs = [SubjectJob(str(out / "bags" / f"subject_{i:02d}"), str(config_dir), profile, seed, i, learner, overrides)
             for i in range(subjects)]
+    for j in jobs[:1] + jobs[-1:]:  # the seeds' range: the first and the last subject
+        try:
+            job_config(j)
+        except ConfigError as exc:
+            raise ConfigError(f"--seed {seed}, --subjects {subjects}: {exc}") from None
+    writable_folder(out, "--out")
+    (out / "bags").mkdir(parents=True, exist_ok=True)
     stats: dict[str, dict[str, Any]] = {}
     for j in jobs:
         for stale in Path(j.bag).parent.glob(f".{j.name}.partial-*"):
@@ -439,6 +451,14 @@ def add_engine_arguments(ap: argparse.ArgumentParser) -> None:
                     help="keep the complete subjects of an interrupted run into --out and run the rest")
 
 
+def check_out(ap: ArgumentParser, out: str) -> None:
+    """--out must be a folder that can be written (or made): else one line and exit 2, before work."""
+    try:
+        writable_folder(out, "--out")
+    except ConfigError as exc:
+        ap.error(str(exc))
+
+
 def engine_spec(a: argparse.Namespace) -> EngineSpec:
     return EngineSpec(workers=a.workers, scheduler=a.scheduler, cluster=a.cluster, cluster_config=a.cluster_config)
 
@@ -482,6 +502,7 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
+    check_out(ap, a.out)
     over = {"sim": {"population_kind": a.population}}
 
     def body() -> None:

@@ -47,6 +47,7 @@ from .reproduce import FINDINGS, T_LABELS, _t_windows, findings
 from .study import (
     ROOT_CONFIG,
     add_engine_arguments,
+    check_out,
     engine_spec,
     finish_study,
     prepare_study,
@@ -277,7 +278,6 @@ def run_sweep(vary: list[Vary], subjects: int, seed: int, out: str | Path, profi
     Raises StudyIncomplete (from run_subjects) when a subject of any point failed."""
     out = Path(out)
     points = design(vary, samples, levels, seed)
-    (out / "points").mkdir(parents=True, exist_ok=True)
     manifest = {"vary": [v.__dict__ for v in vary], "samples": samples, "levels": levels, "seed": seed,
                 "subjects": subjects, "profile": profile, "learner": learner, "points": points}
     mf = out / "sweep.json"
@@ -286,9 +286,11 @@ def run_sweep(vary: list[Vary], subjects: int, seed: int, out: str | Path, profi
             raise ValueError(f"{mf}: another sweep's design is in {out}; expected the same command (use a new --out)")
         if not resume:
             raise FileExistsError(f"{mf} exists: choose an empty --out folder, or --resume")
-    mf.write_text(json.dumps(manifest, indent=2))
+    # every point checked (prepare_study refuses a bad one before it writes) before the design is
+    # written: a refused command leaves no sweep.json to block the corrected one
     studies = [prepare_study(learner, subjects, seed, out / "points" / f"p{i:03d}", profile, config_dir,
                              point_overrides(p, base), resume) for i, p in enumerate(points)]
+    mf.write_text(json.dumps(manifest, indent=2))
     ran = [[j.name for j in st.todo] for st in studies]
     own = engine is None
     eng = engine or make_engine(EngineSpec())
@@ -335,9 +337,14 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
     if a.samples is not None and a.samples < 1:
         ap.error(f"--samples must be >= 1, not {a.samples}")
+    check_out(ap, a.out)
 
     def body() -> None:
         vary = [parse_vary(v) for v in a.vary]
+        names = [v.name for v in vary]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ValueError(f"--vary {twice[0]}: given {names.count(twice[0])} times; expected each parameter once")
         design(vary, a.samples, a.levels, a.seed)  # a bad design is refused before any engine starts
         with make_engine(engine_spec(a)) as eng:
             run_sweep(vary, a.subjects, a.seed, a.out, a.profile, a.samples, a.levels, a.learner, a.config, eng,

@@ -146,7 +146,7 @@ def write_results(results: Sequence[SessionResult], out: str | Path, figures: bo
 
 
 def main(argv: list[str] | None = None) -> int:
-    from gait_common.cli import ArgumentParser, Failed, run_main
+    from gait_common.cli import ArgumentParser, Failed, run_main, writable_folder
     from gait_common.config import ConfigError
 
     ap = ArgumentParser(
@@ -170,6 +170,7 @@ def main(argv: list[str] | None = None) -> int:
             if key in seen:
                 raise ConfigError(f"{b}: the same bag as {seen[key]}; expected each subject's bag once")
             seen[key] = b
+        writable_folder(args.out, "--out")
         try:
             summary = analyse(args.bags, args.out, figures=not args.no_figures, skip_damaged=args.skip_damaged)
         except UnsupportedStorageError as exc:

@@ -215,7 +215,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     def body() -> None:
+        from gait_common.cli import writable_folder
+
         variants = [_parse_changes(s) for s in args.set]
+        writable_folder(args.out, "--out")
         if not Path(args.bag).is_dir():
             from gait_common.config import ConfigError
 
