@@ -86,14 +86,19 @@ def test_player_node_replays_bytes_and_clock(bag, procs):
         node.create_subscription(String, "/session/state", states.append,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL), raw=True)
-        node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), 100)
+        # depth 1000 on every reader: the test's executor, on a loaded machine, may fall behind a 400 Hz
+        # replay by more than 100 messages; what is tested is that the player sends each one
+        node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         # Every message must arrive: the player waits (deadline wait_subscribers_s) for our readers to
         # match before it plays and (deadline ack_timeout_s) for them to acknowledge before it exits.
         # Without the second wait a stress run lost the last message about one run in five.
         proc = procs.start("session_player", "--ros-args", "-p", f"bag:={bag}", "-p", "rate:=4.0",
                            "-p", "wait_subscribers_s:=30.0")
         try:
-            wait_until(lambda: proc.poll() is not None and len(got) >= 200, DDS_TIMEOUT,
+            # the player exits once every reader acknowledged every message: then all 200 of each are in
+            # our readers' queues, and the executor hands them over as fast as the machine lets it
+            wait_until(lambda: proc.poll() is not None and len(got) >= 200 and len(clocks) >= 200, DDS_TIMEOUT,
                        "the player to replay the bag and exit",
                        spin=lambda: ex.spin_once(timeout_sec=0.05))
         except AssertionError as exc:

@@ -76,6 +76,11 @@ def test_a_study_in_the_way_of_another_exits_2(tmp_path):
     assert out.returncode == 2 and "subject_00 exists" in out.stderr and one_line(out.stderr), out.stderr
 
 
+#: a process start, the imports of the study and its pool, and the first message of a bag: ~5 s
+#: here unloaded, so 120 s holds at many times that load
+STARTUP_DEADLINE_S = 120.0
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_stopped_study_exits_130_or_143(tmp_path, sig, code):
@@ -83,9 +88,13 @@ def test_a_stopped_study_exits_130_or_143(tmp_path, sig, code):
                              "--workers", "2", "--profile", "paper"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
-        # under way: the subjects' bags are being written
-        wait_until(lambda: any((tmp_path / "s" / "bags").glob("subject_*/*.mcap")) or proc.poll() is not None,
-                   120, "the study to start writing bags")
+        # under way: a worker has opened its subject's first bag file (in the bag's temporary folder,
+        # .subject_NN.partial-*/subject_NN/). That takes the start of Python, the imports and the
+        # pool (a few seconds); the test once waited for a whole paper-profile subject to finish
+        # (the glob missed the hidden folder), which a loaded machine did not do within 120 s.
+        bags = tmp_path / "s" / "bags"
+        wait_until(lambda: any(bags.glob(".subject_*.partial-*/subject_*/*.mcap")) or proc.poll() is not None,
+                   STARTUP_DEADLINE_S, "the study to start writing a bag")
         assert proc.poll() is None, proc.communicate()
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)

@@ -37,6 +37,7 @@ from .recorder_node import _msg_class
 
 #: what the node declares
 PARAMETERS = NodeParams("session_player", ((PlayerConfig, ""),))
+STREAM_DEPTH = 1000  # messages a reliable writer keeps for a reader that is behind
 SETTLE_S = 0.3  # matched subscriptions unchanged this long before playback starts
 
 USAGE = """usage: session_player [--help] --ros-args -p bag:=BAG [-p rate:=10.0] [-p publish_clock:=true]
@@ -70,7 +71,10 @@ class SessionPlayer(Node):
                 continue
             # relative: a namespaced player replays into its namespace
             self.pubs[topic] = self.create_publisher(cls, node_topic(topic), self._qos(topic))
-        self.clock_pub = self.create_publisher(Clock, "/clock", 10) if self.cfg.publish_clock else None
+        # /clock keeps as many ticks as the streams keep messages (reliable, depth STREAM_DEPTH): with a
+        # depth of 10 a reader that fell 10 ticks behind on a loaded machine lost ticks (issue 27)
+        self.clock_pub = (self.create_publisher(Clock, "/clock", STREAM_DEPTH) if self.cfg.publish_clock
+                          else None)
         self.published = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._play, name="playback", daemon=True)
@@ -82,7 +86,7 @@ class SessionPlayer(Node):
         best_effort = bool(offered) and all(q.reliability.name == "BEST_EFFORT" for q in offered)
         return QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
-            depth=max(1, offered[0].depth) if latched else 1000,
+            depth=max(1, offered[0].depth) if latched else STREAM_DEPTH,
             reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
