@@ -148,6 +148,10 @@ def test_sigkill_of_each_node_stops_the_graph_and_the_bag_survives(tmp_path, vic
     assert quiet < STOP_BOUND_S and t_down - t_noticed < DOWN_BOUND_S, (quiet, t_down - t_noticed, text)
     recovered = ""
     if victim == "session_recorder":
+        # the script's analysis finds the killed recorder's unclosed file and says to recover it;
+        # it never calls the bouts in it missing (issue 27, item 2)
+        assert f"run: pi2aan-bag-recover {out}" in text and "not listed in metadata.yaml" in text, text
+        assert "bouts missing" not in text, text
         r = subprocess.run([executable("pi2aan-bag-recover"), str(out)], capture_output=True, text=True, timeout=120)
         assert r.returncode in (0, 1), r.stderr
         recovered = " after pi2aan-bag-recover"
@@ -333,7 +337,12 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
         for t in ("/orthosis/joint_states", "/gait/phase", "/gait/stride", "/session/plan",
                   "/session/target_trajectory", "/pi2aan/stride_policy"):
             probe.wait_matched(t)
-        probe.pub("/session/plan").publish(String(data=plan_json([("T-1", 0.0, 1e6, True)])))
+        # One assisting bout over every stamp sent (the fuzz's jumps reach 4.9e7 s, the burst follows).
+        # The bout used to end at 1e6 s and the burst to start at 2e6 s, behind the fuzz's last stamp:
+        # the burst was "backward" and most of the fuzz outside every bout, where zero torque is
+        # right (transparent); "pushed to its bound" rested on the few early fuzz samples that a
+        # loaded machine's sample QoS could drop (issue 27).
+        probe.pub("/session/plan").publish(String(data=plan_json([("T-1", 0.0, 1e12, True)])))
         probe.pub("/session/target_trajectory").publish(multiarray_msg(encode_target([math.radians(10.0)] * 200)))
         probe.pub("/pi2aan/stride_policy").publish(policy_msg(0, [[2.0] * 10] * 10))  # g_max: the stiffest field
         for topic in ("/session/plan", "/session/target_trajectory", "/pi2aan/stride_policy"):
@@ -351,7 +360,7 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
             probe.pub("/gait/phase").publish(phase_msg(max(t, 0.0), rng.choice(wild + [1.0, 6.0])))
             n += 1
             probe.spin(0.0)
-        t = 2e6
+        t = burst_start = math.floor(max(t, 0.0)) + 1000.0  # after every fuzz stamp: the burst is never "backward"
         for i in range(10_000):  # the burst
             t += 0.0025
             theta = rng.choice([-3.0, 3.0, 0.5])
@@ -363,7 +372,7 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
         probe.wait(lambda: int(probe.diag_values("impedance_controller").get("dropped", 0)) > 0, DDS_TIMEOUT,
                    "dropped inputs counted on /diagnostics")
         got = probe.got["/orthosis/torque_command"]
-        probe.wait(lambda: any(c.header.stamp.sec >= 2_000_000 for c in got), DDS_TIMEOUT, "commands for the burst")
+        probe.wait(lambda: any(c.header.stamp.sec >= burst_start for c in got), DDS_TIMEOUT, "commands for the burst")
         quiet = [time.monotonic(), len(got)]
 
         def settled() -> bool:  # no new command for 1 s: what was in flight has arrived
@@ -464,7 +473,12 @@ def test_topic_fuzz_at_the_running_learner(procs):
         for t in ("/orthosis/joint_states", "/gait/phase", "/gait/stride", "/session/plan",
                   "/session/target_trajectory"):
             probe.wait_matched(t)
-        probe.pub("/session/plan").publish(String(data=plan_json([("T-1", 0.0, 1e6, True)])))
+        # One assisting bout over every stamp sent (the fuzz's jumps reach 4.9e7 s, the burst follows).
+        # The bout used to end at 1e6 s and the burst to start at 2e6 s, behind the fuzz's last stamp:
+        # the burst was "backward" and most of the fuzz outside every bout, where zero torque is
+        # right (transparent); "pushed to its bound" rested on the few early fuzz samples that a
+        # loaded machine's sample QoS could drop (issue 27).
+        probe.pub("/session/plan").publish(String(data=plan_json([("T-1", 0.0, 1e12, True)])))
         probe.pub("/session/target_trajectory").publish(multiarray_msg(encode_target([math.radians(10.0)] * 200)))
         for topic in ("/session/plan", "/session/target_trajectory"):
             assert probe.pub(topic).wait_for_all_acked(Duration(seconds=DDS_TIMEOUT)), topic
