@@ -67,10 +67,12 @@ else
     out="$root/bags/$name"
     n=2; while taken "$out"; do out="$root/bags/$name-$n"; n=$((n + 1)); done  # two sessions in one second
 fi
-mkdir -p "$(dirname "$out")"
+if ! mkdir -p "$(dirname "$out")" 2>/dev/null || ! mkdir "$out.logs" 2>/dev/null; then
+    echo "run_session: --out $out: cannot create it here; expected a writable folder for the session" >&2
+    exit 2
+fi
 out="$(cd "$(dirname "$out")" && pwd)/$(basename "$out")"
 logs="$out.logs"
-mkdir "$logs"
 export ROS_LOG_DIR="$logs/ros"
 use_sim_time=false; [ "$mode" = lockstep ] && use_sim_time=true
 lockstep=false; [ "$mode" = lockstep ] && lockstep=true

@@ -148,3 +148,32 @@ def test_a_refused_sweep_leaves_nothing_that_blocks_the_corrected_one(tmp_path, 
     assert "controller.sigma: given 2 times" in line and not (out / "sweep.json").exists(), line
     report("8: sweep refused, then corrected", "a sweep refused (bad --seed), the same --vary twice",
            "no sweep.json left behind; a parameter varied twice refused in one line", f"exit 2: {line}")
+
+
+def test_smaller_one_line_cases(tmp_path, capsys):
+    """Item 10: a study's bad parameter names its file; a misspelt namespaced section is refused,
+    not ignored; run_session.sh --out where nothing can be made is one line and exit 2."""
+    import shutil
+
+    from reliability_utils import CONFIG, run_script
+
+    cfg = tmp_path / "cfg"
+    shutil.copytree(CONFIG, cfg)
+    learner = cfg / "pi2aan.yaml"
+    learner.write_text(learner.read_text().replace("    sigma: 0.03 ", "    sigma: .nan "))
+    assert _exit_code(study_main, ["--subjects", "1", "--config", str(cfg), "--out", str(tmp_path / "a")]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert f"{learner} (pi2aan_learner): parameter 'sigma' = nan: expected a finite number" in line, line
+    learner.write_text(learner.read_text().replace("    sigma: .nan ", "    sigma: 0.03 "))
+    phase = cfg / "gait_phase.yaml"
+    phase.write_text(phase.read_text() + "\n/left/phase_estimatr:\n  ros__parameters:\n    min_stride_s: 0.4\n")
+    assert _exit_code(study_main, ["--subjects", "1", "--config", str(cfg), "--out", str(tmp_path / "b")]) == 2
+    typo = _one_line(capsys.readouterr().err)
+    assert "section '/left/phase_estimatr' names no node; did you mean 'phase_estimator'?" in typo, typo
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    r = run_script("--out", "/proc/pi2aan_session", timeout=120)
+    out_line = _one_line(r.stderr)
+    assert r.returncode == 2 and out_line.startswith("run_session: --out /proc/pi2aan_session: "), r.stderr
+    report("10: smaller one-line cases", "sigma: .nan in a study's pi2aan.yaml; a section /left/phase_estimatr; "
+           "run_session.sh --out /proc/x", "one line naming the file or thing, exit 2",
+           f"3/3 exit 2: {line.split(': ', 1)[1][:60]}…; {typo.split(': ', 2)[-1][:60]}…; {out_line}")

@@ -94,7 +94,8 @@ def _range_text(meta: Mapping[str, Any]) -> str:
 
 def _check_number(name: str, value: float, meta: Mapping[str, Any], expected: str) -> None:
     if isinstance(value, float) and not math.isfinite(value):
-        raise ConfigError(f"parameter '{name}' = {value!r}: expected a finite {expected} {_range_text(meta)}")
+        raise ConfigError(f"parameter '{name}' = {value!r}: expected a finite "
+                          f"{expected.removeprefix('a ').removeprefix('an ')} {_range_text(meta)}")
     lo, hi = meta.get("lo"), meta.get("hi")
     bad = (
         (lo is not None and (value <= lo if meta.get("lo_open") else value < lo))
@@ -219,6 +220,17 @@ class Config:
         return out
 
 
+def misspelt_section(sections: Iterable[str], node_name: str) -> str | None:
+    """A section named almost like ``node_name`` but not it (``/left/phase_estimatr``): a typo
+    that rcl and this reader would silently ignore, leaving the defaults running. None if none."""
+    name = node_name.strip("/").rsplit("/", 1)[-1]
+    for section in sections:
+        last = str(section).rstrip("/").rsplit("/", 1)[-1]
+        if last not in ("*", "**", "", name) and difflib.get_close_matches(last, [name], n=1, cutoff=0.8):
+            return str(section)
+    return None
+
+
 def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
     """The parameters of one node in a ROS 2 parameter file.
 
@@ -235,6 +247,10 @@ def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
         raise ConfigError(f"parameter file {path} is not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise ConfigError(f"parameter file {path}: expected a mapping of node names to 'ros__parameters'")
+    typo = misspelt_section(data, node_name)
+    if typo is not None:
+        raise ConfigError(f"parameter file {path}: section '{typo}' names no node; did you mean "
+                          f"'{node_name.lstrip('/')}'?")
     merged: dict[str, Any] = {}
     found = False
     for key in ("/**", node_name.lstrip("/"), "/" + node_name.lstrip("/")):

@@ -22,7 +22,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from .config import Config, ConfigError
+from .config import Config, ConfigError, misspelt_section
 from .params import ParamsFile, did_you_mean, read_params_file
 from .realtime import RT_PRIORITY_ENV, apply_rt_priority
 
@@ -165,6 +165,9 @@ def check_declared(node: Node, files: list[ParamsFile], cli_names: list[str]) ->
     name = node.get_name()
     declared = [p.name for p in node._parameters.values()]  # noqa: SLF001 (rclpy has no public list)
     for pf in files:
+        typo = misspelt_section(pf.sections, name)
+        if typo is not None:
+            raise ConfigError(f"{pf.path}: section '{typo}' names no node; did you mean '{name}'?")
         for key in pf.own(name):
             if not node.has_parameter(key):
                 raise ConfigError(f"{pf.path} ({name}): unknown parameter '{key}'; {did_you_mean(key, declared)}")

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from gait_common.config import Config, load_params_file
+from gait_common.config import Config, ConfigError, load_params_file
 from gait_phase.config import PhaseEstimatorConfig
 from gait_phase.estimator import PhaseEstimator
 from orthosis_sim.simulation import SensorSample, SimConfig, Simulation
@@ -82,11 +82,19 @@ def load_closed_loop_config(config_dir: str | Path, profile: str | None = None, 
     prof = load_profile(d / "session.yaml", scfg.profile)
     if over.get("profile"):
         prof = prof.replace(**over["profile"])
+    def made(cls: type[Config], values: dict, file: str, node: str, key: str) -> Any:
+        """The section's Config; a bad value names the file and the node (and the command's values)."""
+        try:
+            return cls.from_mapping({**values, **over.get(key, {})})
+        except ConfigError as exc:
+            also = " (or the command's values for it)" if over.get(key) else ""
+            raise ConfigError(f"{d / file} ({node}){also}: {exc}") from None
+
     return ClosedLoopConfig(
-        sim=SimConfig.from_mapping({**sim, **over.get("sim", {})}),
-        phase=PhaseEstimatorConfig.from_mapping({**phase, **over.get("phase", {})}),
-        learner=PI2AANConfig.from_mapping({**learner, **over.get("learner", {})}),
-        impedance=ImpedanceConfig.from_mapping({**imp, **over.get("impedance", {})}),
+        sim=made(SimConfig, sim, "orthosis_sim.yaml", "orthosis_sim", "sim"),
+        phase=made(PhaseEstimatorConfig, phase, "gait_phase.yaml", "phase_estimator", "phase"),
+        learner=made(PI2AANConfig, learner, "pi2aan.yaml", "pi2aan_learner", "learner"),
+        impedance=made(ImpedanceConfig, imp, "pi2aan.yaml", "impedance_controller", "impedance"),
         session=scfg,
         profile=prof,
     )
