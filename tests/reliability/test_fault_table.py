@@ -317,6 +317,10 @@ def test_udp_fuzz_at_the_running_driver_and_emulator(procs):
            f"{final['max_abs_applied_nm']:.2f} N·m", datagrams=n)
 
 
+BURST = 10_000  # samples sent at once at the impedance controller
+ANSWER_RATE_HZ = 100.0  # the slowest rate at which the test lets it answer them (it runs at 400 Hz)
+
+
 def test_topic_fuzz_at_the_running_impedance_controller(procs):
     """300 hostile samples (NaN/inf angles and phases, backward stamps, wrong names, huge values) and
     a 10 000-sample burst: every command finite and within tau_max, the node alive."""
@@ -361,7 +365,7 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
             n += 1
             probe.spin(0.0)
         t = burst_start = math.floor(max(t, 0.0)) + 1000.0  # after every fuzz stamp: the burst is never "backward"
-        for i in range(10_000):  # the burst
+        for i in range(BURST):  # the burst
             t += 0.0025
             theta = rng.choice([-3.0, 3.0, 0.5])
             probe.pub("/orthosis/joint_states").publish(joint(t, ["ankle"], [theta], [0.0], [0.0]))
@@ -380,7 +384,9 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
                 quiet[:] = [time.monotonic(), len(got)]
             return time.monotonic() - quiet[0] > 1.0
 
-        probe.wait(settled, DDS_TIMEOUT, "the commands to stop coming")
+        # the controller answers each burst sample it pairs (up to BURST): the deadline grows with them,
+        # at a quarter of the 400 Hz it must sustain (a loaded machine took over 60 s for all of them)
+        probe.wait(settled, DDS_TIMEOUT + BURST / ANSWER_RATE_HZ, "the commands to stop coming")
         cmds = [c.effort[0] for c in probe.got["/orthosis/torque_command"]]
         dropped = int(probe.diag_values("impedance_controller").get("dropped", 0))
     finally:
