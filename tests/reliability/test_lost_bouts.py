@@ -83,6 +83,7 @@ def test_a_lost_bout_is_missing_for_every_command_whatever_recover_did(bout_bag,
     assert LOST not in summary["intervention_on_time_pct"]  # no on-time invented for a bout that is gone
     assert f"bouts missing: {LOST}" in err and f.name in err, err  # and the repair is named
     assert f.name in summary["repaired_bags"][str(bag)]
+    assert "**Repaired by pi2aan-bag-recover**" in (tmp_path / "after" / "report.md").read_text()
     capsys.readouterr()
     assert whatif([str(bag), "--out", str(tmp_path / "whatif")]) == 1
     err = _one_line(capsys.readouterr().err)

@@ -28,6 +28,9 @@ def write_report(results: Sequence, group, summary: dict, path: Path) -> Path:
         *[f"**Partial session** `{r.path}`: {r.partial_text()}. The tables cover only what was recorded."
           for r in results if not r.complete],
         *([""] if any(not r.complete for r in results) else []),
+        *[f"**Repaired by pi2aan-bag-recover** `{bag}`: {note}"
+          for bag, note in summary.get("repaired_bags", {}).items()],
+        *([""] if summary.get("repaired_bags") else []),
         "RMS error = mean over the strides of a bout's analysis window (the plan's `analysis_start`…`end`: "
         "last 9 of 10 min of T, last minute of BSLN/PT, scaled to the profile) of each stride's RMS of "
         "θ_d − θ_m, strides segmented by heel strike and time-normalised to the target's samples. "
