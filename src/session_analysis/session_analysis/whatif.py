@@ -147,6 +147,7 @@ def whatif(bag: str | Path, variants: Sequence[dict[str, Any]], params_file: str
                      "g_centers_max_intervention": recorded.g_max_intervention,
                      "complete": recorded.complete, "missing_bouts": recorded.missing_bouts,
                      "truncated_bouts": recorded.truncated_bouts, "stopped": recorded.stopped,
+                     "partial": recorded.partial_text(),
                      **({"repaired": data.repaired} if data.repaired else {})},
         "runs": [
             {"name": r.name, "changes": r.changes, "intervention_on_time_pct": r.on_time_pct,
@@ -235,11 +236,8 @@ def main(argv: list[str] | None = None) -> int:
               f"wrote {Path(args.out) / 'whatif.json'}, whatif.md, whatif.png")
         rec = result["recorded"]
         if not rec["complete"]:  # the re-learning covers what was recorded: say what was not (docs/cli.md)
-            what = "; ".join(x for x in (
-                f"bouts missing: {', '.join(rec['missing_bouts'])}" if rec["missing_bouts"] else "",
-                f"cut short: {', '.join(rec['truncated_bouts'])}" if rec["truncated_bouts"] else "",
-                f"session manager: {rec['stopped']}" if rec["stopped"] else "",
-                f"repaired by pi2aan-bag-recover: {rec['repaired']}" if rec.get("repaired") else "") if x)
+            repaired = f"; repaired by pi2aan-bag-recover: {rec['repaired']}" if rec.get("repaired") else ""
+            what = rec["partial"] + repaired
             raise Failed(f"{args.bag}: partial session ({what}); expected the whole protocol (the re-learning "
                          "covers only what was recorded)")
         if rec.get("repaired"):
