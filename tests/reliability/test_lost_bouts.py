@@ -167,3 +167,27 @@ def test_the_same_bag_twice_is_refused(bout_bag, tmp_path, capsys):
     err = _one_line(capsys.readouterr().err)
     assert code == 2 and "the same bag as" in err and not (tmp_path / "o").exists(), err
     report("9: pi2aan-analyze B B/", "one bag given twice", "refused in one line, exit 2", f"exit 2: {err}")
+
+
+def test_recover_leaves_a_bag_that_is_being_recorded_alone(tmp_path, capsys):
+    from session_bag.writer import BagWriter
+
+    bag = tmp_path / "live"
+    w = BagWriter(bag, split_seconds=1.0, fsync=False)
+    try:
+        for i in range(150):  # one closed file and one open
+            w.write_msg("/session/state", _string(f"s{i}"), int(i * 1e7))
+        before = sorted((p.name, p.stat().st_size) for p in bag.iterdir())
+        assert recover([str(bag)]) == 1
+        err = _one_line(capsys.readouterr().err)
+        assert "being recorded" in err and sorted((p.name, p.stat().st_size) for p in bag.iterdir()) == before, err
+    finally:
+        w.close()
+    assert recover([str(bag)]) == 0  # closed: whole, nothing to do
+    assert "intact, nothing to repair" in capsys.readouterr().out
+
+
+def _string(text: str):
+    from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
+
+    return String(data=text)

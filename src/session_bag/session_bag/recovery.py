@@ -32,6 +32,7 @@ from .layout import (
     FileInfo,
     TopicInfo,
     atomic_write,
+    being_written,
     metadata_text,
     rosbag2_record,
 )
@@ -332,6 +333,9 @@ def recover(path: str | Path) -> RecoverReport:
         raise BagError(f"{path}: not a bag directory; expected a rosbag2 bag (metadata.yaml + .mcap files)")
     if (path / METADATA).is_file():  # a bag in another storage is not damage: nothing to recover
         bag_storage(path)
+    if being_written(path):  # its open file is not a killed recorder's: never rewrite it under the writer
+        raise BagError(f"{path}: being recorded (a live writer holds it); expected a bag whose recorder has "
+                       "stopped or was killed")
     names = sorted((p.name for p in path.glob("*.mcap")), key=_file_index)
     if not names:
         raise BagError(f"{path}: no .mcap files to recover; expected a rosbag2 bag on MCAP")
