@@ -15,7 +15,7 @@ from rostest_utils import DDS_TIMEOUT, executable, wait_until
 
 from session_bag.integrity import check_file
 from session_bag.layout import typestore
-from session_bag.reader import open_bag
+from session_bag.reader import DamagedBagError, open_bag
 from session_bag.recovery import recover
 
 pytestmark = pytest.mark.slow
@@ -261,8 +261,11 @@ def test_sigkilled_recorder_loses_at_most_two_seconds(procs, tmp_path, ros_node)
     files = sorted(bag.glob("*.mcap"))
     assert [f.name for f in files] == ["killed_0.mcap", "killed_1.mcap"]  # BSLN's, closed; T-1's, open
     assert check_file(files[0]).ok and check_file(files[1]).truncated
-    with open_bag(bag) as reader:  # readable as it is: BSLN's closed file, every sample of it
-        assert reader.message_counts["/orthosis/joint_states"] == 400
+    # the killed recorder's open file is named, with the command that adds it (issue 27): never read as
+    # if the bag ended with BSLN's closed file
+    with pytest.raises(DamagedBagError, match=r"killed_1\.mcap: not listed in metadata\.yaml, unclosed .*"
+                                              r"run: pi2aan-bag-recover"):
+        open_bag(bag)
     report = recover(bag)
     assert list(report.salvaged) == ["killed_1.mcap"]  # only the open file is rewritten
     assert report.salvaged and report.backups  # the truncated file was rewritten, the original kept
