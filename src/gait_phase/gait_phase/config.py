@@ -49,10 +49,17 @@ class PhaseEstimatorConfig(Config):
     correction_time_s: float = param(0.1, lo=0.0, hi=10.0, unit="s",
                                      doc="time constant with which a measured heel-strike phase error is removed "
                                          "(0 = rate limit only)")
-    phase_source: str = param("oscillator", choices=("oscillator", "heel_strike"),
-                              doc="what phi is: the oscillator's phase with the heel-strike correction (the paper, "
-                                  "Sec. II-A), or the time since the last accepted heel strike over the interval "
-                                  "between the two before it (the oscillator still runs and judges heel strikes)")
+    phase_source: str = param("oscillator", choices=("oscillator", "heel_strike", "hybrid"),
+                              doc="what phi is: 'oscillator', the oscillator's phase with the heel-strike correction "
+                                  "(the paper, Sec. II-A); 'heel_strike', the time since the last accepted heel "
+                                  "strike over the last normal heel-strike interval, held below 2*pi while a heel "
+                                  "strike is late; 'hybrid', the same timing, continued at the oscillator's pace "
+                                  "across a missed heel strike (docs/gait_phase.md)")
+    harmonic_lock_ratio: float = param(1.5, lo=1.05, hi=10.0, unit="1",
+                                       doc="the oscillator counts as locked at a multiple of the gait frequency "
+                                           "when its period differs from the median heel-strike interval by more "
+                                           "than this factor at two heel strikes in a row; it is then restarted at "
+                                           "the median interval")
     correction_gain: float = param(0.3, lo=0.0, hi=1.0, lo_open=True, unit="1",
                                    doc="once converged, the fraction of a heel strike's phase error that is corrected "
                                        "(the oscillator itself removes stride-to-stride jitter; 1 = all of it)")
@@ -78,7 +85,8 @@ class PhaseEstimatorConfig(Config):
                                                   "convergence (at least convergence_phase_error_rad)")
     convergence_fit_tolerance: float = param(0.1, lo=0.0, hi=10.0, lo_open=True, unit="1",
                                              doc="largest RMS oscillator residual over a period, relative to the "
-                                                 "summed amplitude, that counts towards convergence")
+                                                 "summed amplitude, at which the oscillators have learned the "
+                                                 "shape; checked until it first holds after a (re)start")
     convergence_period_tolerance: float = param(0.1, lo=0.0, hi=1.0, lo_open=True, unit="1",
                                                 doc="largest relative difference between 2*pi/omega and the "
                                                     "heel-strike interval")

@@ -36,14 +36,20 @@ class ConvergenceMonitor:
         self.bad = 0  #: consecutive bad heel strikes
         self._last_hs: float | None = None
 
-    def heel_strike(self, t: float, error: float, interval: float | None, period: float, fit_ok: bool = True) -> None:
-        """An accepted heel strike with its measured phase error and interval (None for the first)."""
+    def heel_strike(self, t: float, error: float, interval: float | None, period: float, fit_ok: bool = True,
+                    strides: int | None = None) -> None:
+        """An accepted heel strike with its measured phase error and interval (None for the first).
+
+        ``strides``: how many strides the interval spans, as the heel-strike timing judged it (k - 1
+        missed heel strikes; 0: not known yet). Without it, k = round(interval / period) — which
+        takes an oscillator locked at twice the gait frequency for missed heel strikes, so the
+        estimator passes the timing's k."""
         self._last_hs = t
         ok_period = False
         if interval is not None:
             # A missed heel strike makes the interval ~2 periods: judge it per period.
-            k = max(1, round(interval / period))
-            ok_period = abs(interval / k - period) <= self.period_tolerance * (interval / k)
+            k = max(1, round(interval / period)) if strides is None else strides
+            ok_period = k > 0 and abs(interval / k - period) <= self.period_tolerance * (interval / k)
         ok = abs(error) <= self.max_error and ok_period and fit_ok
         bad = abs(error) > self.lose_error or not ok_period
         self.good = self.good + 1 if ok else 0

@@ -1,8 +1,11 @@
 """The gait-phase estimator of Sec. II-A: oscillator pool + heel-strike compensation + strides.
 
-phi = (phi_1 + offset) mod 2*pi, where phi_1 is the phase of the fundamental oscillator
-fed with the measured ankle angle and the offset is the compensator's smoothly applied
-heel-strike correction. One :meth:`PhaseEstimator.update` per sample, in stamp order;
+With ``phase_source: oscillator`` (the paper) phi = (phi_1 + offset) mod 2*pi, where phi_1 is the
+phase of the fundamental oscillator fed with the measured ankle angle and the offset is the
+compensator's smoothly applied heel-strike correction; with ``heel_strike`` or ``hybrid`` phi is the
+heel-strike timing (:mod:`gait_phase.heel_strike_timing`), judged and converged without the
+oscillator, which ``hybrid`` uses only across a missed heel strike.
+One :meth:`PhaseEstimator.update` per sample, in stamp order;
 heel strikes are registered with :meth:`PhaseEstimator.heel_strike` and applied at the
 first update whose stamp is at or after them. No clock, no randomness: the same calls
 give bit-identical samples.
@@ -17,6 +20,7 @@ from dataclasses import dataclass
 from .compensator import HeelStrikeCompensator, HeelStrikeOutcome
 from .config import PhaseEstimatorConfig
 from .convergence import ConvergenceMonitor
+from .heel_strike_timing import HeelStrikeTiming
 from .oscillator import AdaptiveOscillatorPool
 from .segmentation import StrideRecord, StrideSegmenter
 
@@ -47,6 +51,7 @@ class EstimatorCounters:
     refractory: int = 0
     outlier: int = 0
     stale: int = 0
+    lock_resets: int = 0  #: oscillator restarts after a lock at a multiple of the gait frequency
 
 
 class PhaseEstimator:
@@ -83,6 +88,10 @@ class PhaseEstimator:
         )
         self.seg = StrideSegmenter(cfg.median_window, cfg.min_median_strides, cfg.stride_min_ratio,
                                    cfg.stride_max_ratio)
+        self.timing = HeelStrikeTiming(cfg.median_window, cfg.refractory_fraction, 1.0 / cfg.max_frequency_hz,
+                                       1.0 / cfg.min_frequency_hz)
+        self._timed = cfg.phase_source != "oscillator"
+        self._hybrid = cfg.phase_source == "hybrid"
         self.reset()
 
     def reset(self) -> None:
@@ -94,11 +103,13 @@ class PhaseEstimator:
         self._events: list[float] = []
         self._t: float | None = None
         self._big_phi = 0.0
+        self._osc_big_phi_prev = 0.0
         self._f2 = math.inf  #: running mean of the squared oscillator residual over about a period (rad^2)
         self.last_outcome: HeelStrikeOutcome | None = None
-        self._hs_last = math.nan      #: time of the last accepted heel strike (s), for phase_source heel_strike
-        self._hs_interval = math.nan  #: the accepted interval before it (s)
-        self._hs_count = 0            #: accepted heel strikes so far
+        self.timing.reset()
+        self._hs_turn = 0             #: whole turns of Phi at the last accepted heel strike (timed sources)
+        self._shape_learned = False   #: the fit check held once since the last (re)start of the oscillators
+        self._lock_count = 0          #: consecutive heel strikes with the oscillator at a multiple of the gait
         self.counters = EstimatorCounters()
         self.last_sample: PhaseSample | None = None
 
@@ -133,16 +144,20 @@ class PhaseEstimator:
         f2 = err * err
         period = TWO_PI / osc.omega
         self._f2 = f2 if first else self._f2 + (f2 - self._f2) * min(1.0, self.dt / period)
+        osc_big_phi = osc.phase + comp.offset
+        big_phi = osc_big_phi
+        timing = self.timing
+        amplitude_ok = osc.amplitude >= self.cfg.amplitude_floor_rad
+        if not amplitude_ok:
+            self._shape_learned = False
+        if self._timed and timing.known:
+            big_phi = self._timed_phase(t, osc_big_phi)
+            self.conv.sample(t, timing.median, True)
+        else:
+            self.conv.sample(t, period, amplitude_ok)
         self._t = t
-        big_phi = osc.phase + comp.offset
-        if self.cfg.phase_source == "heel_strike" and self._hs_interval > 0.0:
-            # The elapsed share of the stride since the last heel strike, held just below the next
-            # stride's start while a heel strike is late (a missed one then makes a long stride
-            # that the segmentation marks invalid).
-            frac = min((t - self._hs_last) / self._hs_interval, _BELOW_ONE)
-            big_phi = TWO_PI * (self._hs_count + max(frac, 0.0))
         self._big_phi = big_phi
-        self.conv.sample(t, period, osc.amplitude >= self.cfg.amplitude_floor_rad)
+        self._osc_big_phi_prev = osc_big_phi
         seg = self.seg
         new = seg.update(t, big_phi, self.conv.converged)
         phi = big_phi % TWO_PI
@@ -152,23 +167,71 @@ class PhaseEstimator:
         self.last_sample = sample
         return sample
 
+    def _timed_phase(self, t: float, osc_big_phi: float) -> float:
+        """Phi from the heel-strike timing: whole turns at the last heel strike plus the elapsed share
+        of the stride. While the next heel strike is late, 'heel_strike' holds Phi just below the next
+        turn (a missed one then makes a long stride that the segmentation marks invalid); 'hybrid'
+        goes on at the oscillator's pace, or at the timing's own if the oscillator disagrees with it."""
+        frac = self.timing.fraction(t)
+        if frac < _BELOW_ONE:
+            return TWO_PI * (self._hs_turn + max(frac, 0.0))
+        if not self._hybrid:
+            return TWO_PI * (self._hs_turn + _BELOW_ONE)
+        step = TWO_PI * self.dt / self.timing.interval
+        osc_step = osc_big_phi - self._osc_big_phi_prev
+        if abs(osc_step / step - 1.0) <= self.cfg.convergence_period_tolerance:
+            step = osc_step
+        return max(self._big_phi, TWO_PI * self._hs_turn) + step
+
     def _apply_events(self, t: float) -> None:
-        """Measure and schedule every registered heel strike with stamp <= t."""
+        """Judge and apply every registered heel strike with stamp <= t."""
         while self._events and self._events[0] <= t:
             t_hs = self._events.pop(0)
+            self.counters.heel_strikes += 1
+            verdict = self.timing.judge(t_hs)
+            if not verdict.accepted:
+                setattr(self.counters, verdict.reason, getattr(self.counters, verdict.reason) + 1)
+                self.last_outcome = HeelStrikeOutcome(False, math.nan, verdict.reason, verdict.interval)
+                continue
             # Phase at the event, extrapolated from the last sample at the current frequency.
             last = t_hs if self._t is None else self._t
             phi_hs = self.osc.phase + self.comp.offset + self.osc.omega * (t_hs - last)
-            outcome = self.comp.measure(t_hs, phi_hs, self.period, self.conv.converged)
-            self.counters.heel_strikes += 1
+            ref = self.timing.median if self.timing.known else self.period
+            outcome = self.comp.measure(t_hs, phi_hs, ref, self.conv.converged and not self._timed)
             setattr(self.counters, outcome.reason, getattr(self.counters, outcome.reason) + 1)
-            if outcome.accepted:
-                self.conv.heel_strike(t_hs, outcome.error, outcome.interval, self.period, self.fit_ok)
-                if outcome.interval is not None:
-                    self._hs_interval = outcome.interval
-                self._hs_last = t_hs
-                self._hs_count += 1
             self.last_outcome = outcome
+            if self._timed:
+                self.conv.heel_strike(t_hs, verdict.error, verdict.interval, verdict.expected, True, verdict.strides)
+                self._hs_turn = round(self._big_phi / TWO_PI) if self._t is not None else 0
+            elif outcome.accepted:
+                if self.fit_residual <= self.cfg.convergence_fit_tolerance:
+                    self._shape_learned = True
+                self.conv.heel_strike(t_hs, outcome.error, outcome.interval, self.period, self.fit_ok,
+                                      verdict.strides)
+            if verdict.strides == 1:
+                self._check_lock(t_hs)
+
+    def _check_lock(self, t_hs: float) -> None:
+        """Restart the oscillators at the median heel-strike interval if they run at a multiple of the
+        gait frequency (after a break: twice it) at two heel strikes in a row; Phi keeps its whole turn."""
+        if self.timing.count < self.cfg.min_median_strides:
+            return
+        ratio = self.period / self.timing.median
+        lim = self.cfg.harmonic_lock_ratio
+        self._lock_count = self._lock_count + 1 if (ratio > lim or ratio * lim < 1.0) else 0
+        if self._lock_count < 2:
+            return
+        self._lock_count = 0
+        self.counters.lock_resets += 1
+        turn = round((self.osc.phase + self.comp.offset) / TWO_PI)
+        self.osc.reset(theta0=self.osc.alpha0)
+        self.osc.omega = min(max(TWO_PI / self.timing.median, self.osc.omega_min), self.osc.omega_max)
+        self.comp.reset()
+        self.comp.offset = TWO_PI * turn  # phi = 0 at this heel strike, on the same stride count
+        self.comp.last_accepted = t_hs
+        self._shape_learned = False
+        if not self._timed:
+            self.conv.reset()
 
     # ---- read-outs -----------------------------------------------------------------------
     @property
@@ -183,7 +246,10 @@ class PhaseEstimator:
 
     @property
     def fit_ok(self) -> bool:
-        return self.fit_residual <= self.cfg.convergence_fit_tolerance
+        """Have the oscillators learned the shape? The residual bound is checked until it first holds
+        after a (re)start: afterwards a larger residual is stride-to-stride variability, not an unknown
+        shape (docs/gait_phase.md, "The fit check")."""
+        return self._shape_learned or self.fit_residual <= self.cfg.convergence_fit_tolerance
 
     @property
     def converged(self) -> bool:
