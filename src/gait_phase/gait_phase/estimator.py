@@ -200,12 +200,12 @@ class PhaseEstimator:
             outcome = self.comp.measure(t_hs, phi_hs, ref, self.conv.converged and not self._timed)
             setattr(self.counters, outcome.reason, getattr(self.counters, outcome.reason) + 1)
             self.last_outcome = outcome
+            if self.fit_residual <= self.cfg.convergence_fit_tolerance:
+                self._shape_learned = True
             if self._timed:
                 self.conv.heel_strike(t_hs, verdict.error, verdict.interval, verdict.expected, True, verdict.strides)
                 self._hs_turn = round(self._big_phi / TWO_PI) if self._t is not None else 0
             elif outcome.accepted:
-                if self.fit_residual <= self.cfg.convergence_fit_tolerance:
-                    self._shape_learned = True
                 self.conv.heel_strike(t_hs, outcome.error, outcome.interval, self.period, self.fit_ok,
                                       verdict.strides)
             if verdict.strides == 1:
