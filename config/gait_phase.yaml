@@ -26,6 +26,12 @@ phase_estimator:
     max_correction_per_sample_rad: 0.01
     # time constant with which a measured heel-strike phase error is removed (0 = rate limit only) [s], in [0.0, 10.0]
     correction_time_s: 0.1
+    # what phi is: the heel-strike timing, continued at the oscillator's pace across a missed heel strike
+    # (hybrid, chosen on real walking: docs/gait_phase.md) | heel_strike (the timing alone) | oscillator (the paper)
+    phase_source: hybrid
+    # the oscillator is restarted at the median heel-strike interval when its period is off by more than this
+    # factor at two heel strikes in a row (a lock at 2x or 0.5x the gait frequency) [1], in [1.05, 10.0]
+    harmonic_lock_ratio: 1.5
     # once converged, the fraction of a heel strike's phase error that is corrected (the oscillator itself removes stride-to-stride jitter; 1 = all of it) [1], in (0.0, 1.0]
     correction_gain: 0.3
     # a heel strike closer than this fraction of the gait period to the last accepted one is spurious [1], in [0.0, 0.95]

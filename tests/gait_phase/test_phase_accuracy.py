@@ -25,7 +25,7 @@ GAIT = dict(noise_deg=0.5, cv=0.02, jitter_s=0.005, miss_rate=0.05)
 
 def _measure(w, cfg=None, exclude=None):
     """Run the estimator on walk w; errors as fractions of the cycle, from the first converged sample on."""
-    est = PhaseEstimator(cfg or PhaseEstimatorConfig())
+    est = PhaseEstimator(cfg or PhaseEstimatorConfig(phase_source="oscillator"))  # the paper's estimator
     out = run_estimator(est, w)
     phi = np.array([s.phi for s in out])
     conv = np.array([s.converged for s in out])
@@ -103,7 +103,7 @@ def test_missed_heel_strikes_hold_the_bounds_where_the_time_based_phase_fails(re
 
 
 def test_accuracy_holds_at_400_hz():
-    cfg = PhaseEstimatorConfig(sample_rate_hz=400.0)
+    cfg = PhaseEstimatorConfig(sample_rate_hz=400.0, phase_source="oscillator")
     w = walk(seed=4, n_strides=40, fs=400.0, **GAIT)
     r = _measure(w, cfg)
     assert r["converged_stride"] <= 10

@@ -42,7 +42,7 @@ def test_same_calls_give_bit_identical_samples_and_reset_is_a_cold_start():
 
 
 def test_phase_jumps_are_bounded_by_the_configured_correction():
-    cfg = PhaseEstimatorConfig(max_correction_per_sample_rad=0.005)
+    cfg = PhaseEstimatorConfig(max_correction_per_sample_rad=0.005, phase_source="oscillator")
     w = walk(seed=8, n_strides=20, miss_rate=0.05, noise_deg=0.5)
     est = PhaseEstimator(cfg)
     offsets, osc_steps, phis = [], [], []

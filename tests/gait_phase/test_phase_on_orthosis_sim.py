@@ -24,7 +24,7 @@ def _phase_errors(repo_root, seed: int, subject, miss: float, **estimator) -> tu
     )
     sim = sim_mod.Simulation(cfg, subject=subject, seed=seed)
     pcfg = PhaseEstimatorConfig.from_params_file(repo_root / "config" / "gait_phase.yaml").replace(
-        sample_rate_hz=cfg.sample_rate_hz, **estimator
+        sample_rate_hz=cfg.sample_rate_hz, **{"phase_source": "oscillator", **estimator}
     )
     est = PhaseEstimator(pcfg)
     phi, true, conv = [], [], []

@@ -49,7 +49,7 @@ class PhaseEstimatorConfig(Config):
     correction_time_s: float = param(0.1, lo=0.0, hi=10.0, unit="s",
                                      doc="time constant with which a measured heel-strike phase error is removed "
                                          "(0 = rate limit only)")
-    phase_source: str = param("oscillator", choices=("oscillator", "heel_strike", "hybrid"),
+    phase_source: str = param("hybrid", choices=("oscillator", "heel_strike", "hybrid"),
                               doc="what phi is: 'oscillator', the oscillator's phase with the heel-strike correction "
                                   "(the paper, Sec. II-A); 'heel_strike', the time since the last accepted heel "
                                   "strike over the last normal heel-strike interval, held below 2*pi while a heel "

@@ -89,7 +89,7 @@ class PhaseEstimator:
         self.seg = StrideSegmenter(cfg.median_window, cfg.min_median_strides, cfg.stride_min_ratio,
                                    cfg.stride_max_ratio)
         self.timing = HeelStrikeTiming(cfg.median_window, cfg.refractory_fraction, 1.0 / cfg.max_frequency_hz,
-                                       1.0 / cfg.min_frequency_hz)
+                                       1.0 / cfg.min_frequency_hz, cfg.outlier_phase_error_rad)
         self._timed = cfg.phase_source != "oscillator"
         self._hybrid = cfg.phase_source == "hybrid"
         self.reset()
@@ -110,6 +110,9 @@ class PhaseEstimator:
         self._hs_turn = 0             #: whole turns of Phi at the last accepted heel strike (timed sources)
         self._shape_learned = False   #: the fit check held once since the last (re)start of the oscillators
         self._lock_count = 0          #: consecutive heel strikes with the oscillator at a multiple of the gait
+        self._theta_lo = math.inf     #: lowest and highest angle since the last accepted heel strike (rad)
+        self._theta_hi = -math.inf
+        self._stride_range = 0.0      #: range of the angle over the last stride: walking for the timed sources
         self.counters = EstimatorCounters()
         self.last_sample: PhaseSample | None = None
 
@@ -152,7 +155,14 @@ class PhaseEstimator:
             self._shape_learned = False
         if self._timed and timing.known:
             big_phi = self._timed_phase(t, osc_big_phi)
-            self.conv.sample(t, timing.median, True)
+            if theta_rad < self._theta_lo:
+                self._theta_lo = theta_rad
+            if theta_rad > self._theta_hi:
+                self._theta_hi = theta_rad
+            # walking, not a tapping foot: the ankle moved over the last stride (as much as the oscillators'
+            # amplitude floor asks, but measured on the angle, so that a bad oscillator cannot stop it)
+            walking = max(self._stride_range, self._theta_hi - self._theta_lo) >= 2.0 * self.cfg.amplitude_floor_rad
+            self.conv.sample(t, timing.median, walking)
         else:
             self.conv.sample(t, period, amplitude_ok)
         self._t = t
@@ -188,7 +198,7 @@ class PhaseEstimator:
         while self._events and self._events[0] <= t:
             t_hs = self._events.pop(0)
             self.counters.heel_strikes += 1
-            verdict = self.timing.judge(t_hs)
+            verdict = self.timing.judge(t_hs, self._timed and self.conv.converged)
             if not verdict.accepted:
                 setattr(self.counters, verdict.reason, getattr(self.counters, verdict.reason) + 1)
                 self.last_outcome = HeelStrikeOutcome(False, math.nan, verdict.reason, verdict.interval)
@@ -203,6 +213,8 @@ class PhaseEstimator:
             if self.fit_residual <= self.cfg.convergence_fit_tolerance:
                 self._shape_learned = True
             if self._timed:
+                self._stride_range = self._theta_hi - self._theta_lo
+                self._theta_lo, self._theta_hi = math.inf, -math.inf
                 self.conv.heel_strike(t_hs, verdict.error, verdict.interval, verdict.expected, True, verdict.strides)
                 self._hs_turn = round(self._big_phi / TWO_PI) if self._t is not None else 0
             elif outcome.accepted:

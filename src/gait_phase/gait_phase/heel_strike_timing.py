@@ -7,6 +7,8 @@ intervals (never against the oscillator, whose frequency can lock at a multiple 
 - sooner than ``refractory_fraction`` of the median after the last accepted one: spurious;
 - an interval of k ≈ interval/median ≥ 2 medians: k − 1 heel strikes were missed; the heel strike is
   accepted, but the interval is not a stride and does not become T;
+- once converged, a single heel strike whose phase error exceeds ``outlier_error`` (a bounce or a
+  scuff in mid-stride) is ignored; a second consecutive one is accepted (the gait changed);
 - otherwise a normal interval: it becomes T and enters the median.
 
 Before the first normal interval the plausible range is 1/``max_frequency_hz`` …
@@ -33,7 +35,7 @@ class TimingVerdict:
     """How the timing judged one heel strike."""
 
     accepted: bool
-    reason: str  #: "accepted", "refractory" or "stale"
+    reason: str  #: "accepted", "refractory", "outlier" or "stale"
     strides: int  #: strides the interval spans (1 normal, k >= 2 with k - 1 missed; 0 if unknown)
     interval: float | None  #: time since the previous accepted heel strike (s)
     error: float  #: the timing's phase error at this heel strike, 2π(1 − interval/(k·T)) (rad; 0 if unknown)
@@ -43,8 +45,10 @@ class TimingVerdict:
 class HeelStrikeTiming:
     """The phase as the elapsed share of the expected stride, from the heel strikes alone."""
 
-    def __init__(self, median_window: int, refractory_fraction: float, min_period: float, max_period: float) -> None:
+    def __init__(self, median_window: int, refractory_fraction: float, min_period: float, max_period: float,
+                 outlier_error: float = math.pi) -> None:
         self.refractory_fraction = refractory_fraction
+        self.outlier_error = outlier_error
         self.min_period = min_period
         self.max_period = max_period
         self._intervals: deque[float] = deque(maxlen=median_window)
@@ -55,6 +59,7 @@ class HeelStrikeTiming:
         self.interval: float = math.nan  #: T, the last normal interval (s)
         self.median: float = math.nan  #: running median of the normal intervals (s)
         self._intervals.clear()
+        self._outliers = 0
 
     @property
     def count(self) -> int:
@@ -66,8 +71,9 @@ class HeelStrikeTiming:
         """Is there an interval to time the stride with?"""
         return self.interval > 0.0
 
-    def judge(self, t_hs: float) -> TimingVerdict:
-        """Accept or reject a heel strike at t_hs and update T and the median."""
+    def judge(self, t_hs: float, converged: bool = False) -> TimingVerdict:
+        """Accept or reject a heel strike at t_hs and update T and the median (``converged``: the outlier
+        gate is on)."""
         if math.isnan(self.last):
             self.last = t_hs
             return TimingVerdict(True, "accepted", 0, None, 0.0, math.nan)
@@ -88,6 +94,10 @@ class HeelStrikeTiming:
         k = max(1, round(interval / ref))
         expected = self.interval
         error = TWO_PI * (1.0 - interval / (k * expected))
+        if converged and abs(error) > self.outlier_error and self._outliers == 0:
+            self._outliers = 1
+            return TimingVerdict(False, "outlier", k, interval, error, expected)
+        self._outliers = 0
         self.last = t_hs
         if k == 1:
             self._add(interval)

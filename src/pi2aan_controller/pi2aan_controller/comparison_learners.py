@@ -95,14 +95,15 @@ class _NoiselessLearner(PersistMixin):
         self._init_state()
         return self._outcome(False, None, False)
 
-    def step(self, seg_rms_err_deg: np.ndarray, valid: bool) -> StrideOutcome:
+    def step(self, seg_rms_err_deg: np.ndarray, valid: bool, j_err_deg: np.ndarray | None = None) -> StrideOutcome:
         e = check_errors(seg_rms_err_deg, self.N, bool(valid))
+        e_J = e if j_err_deg is None else check_errors(j_err_deg, self.N, bool(valid))
         if not valid:
             self.n_skipped += 1
             return self._outcome(False, None, True)
         self.n_strides += 1
         updated = self._learn(e)
-        return self._outcome(updated, epoch_cost(e), False)
+        return self._outcome(updated, epoch_cost(e_J), False)
 
     def g_centers(self) -> np.ndarray:
         """g at the P kernel centres: the gain of the bin holding each centre."""

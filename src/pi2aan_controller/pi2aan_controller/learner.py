@@ -68,7 +68,8 @@ class StrideLearner(Protocol):
 
     def reset(self) -> StrideOutcome: ...
 
-    def step(self, seg_rms_err_deg: np.ndarray, valid: bool) -> StrideOutcome: ...
+    def step(self, seg_rms_err_deg: np.ndarray, valid: bool, j_err_deg: np.ndarray | None = None) -> StrideOutcome:
+        ...
 
     def g_centers(self) -> np.ndarray: ...
 
@@ -230,13 +231,16 @@ class PI2AANLearner(PersistMixin):
         self.policy_internal = self.w.copy()[None, :].repeat(self.N, axis=0)
         self._pending = True  # the next stride's policy is drawn when first asked for
 
-    def step(self, seg_rms_err_deg: np.ndarray, valid: bool) -> StrideOutcome:
+    def step(self, seg_rms_err_deg: np.ndarray, valid: bool, j_err_deg: np.ndarray | None = None) -> StrideOutcome:
         """Use the stride just finished (roll-out or evaluation) and return the next stride's policy.
 
         An invalid stride (``valid=False``, reading note 12) is skipped: nothing changes
-        and the same policy is handed out again for the stride that replaces it.
+        and the same policy is handed out again for the stride that replaces it. ``j_err_deg``: the
+        segment errors J (13) is taken from when they are in another frame than those of (7)
+        (reading note 19); by default the same.
         """
         e = check_errors(seg_rms_err_deg, self.N, bool(valid))
+        e_J = e if j_err_deg is None else check_errors(j_err_deg, self.N, bool(valid))
         self._ensure_issued()
         if not valid:
             self.n_skipped += 1
@@ -255,7 +259,7 @@ class PI2AANLearner(PersistMixin):
                 self._update()
                 updated = True
         else:
-            J = epoch_cost(e)
+            J = epoch_cost(e_J)
             self.J_history = (self.J_history + [J])[-self.M :]
             self.epochs_since_decision += 1
             self.stride_in_epoch = 0

@@ -9,6 +9,11 @@ flat landscape and intervention mode (Sec. III-D: "All T sessions started with a
 landscape and with the intervention mode"); the stride then under way is not a roll-out (it
 started before the reset).
 
+The frame of the errors (reading note 19): by default θ_d at the estimated phase, sample by sample
+(``real_time``); with ``segment_cost_frame`` / ``epoch_cost_frame`` = ``stride`` the errors of (7) / the
+J of (13) come from the completed stride time-normalised between its boundaries
+(:class:`~pi2aan_controller.stride.NormalisedStrideErrors`).
+
 The learner node and the in-process harness feed :class:`LearningLoop` the same samples in the
 same order, so the learning trajectory (w after every update, J, modes) is the same.
 """
@@ -22,7 +27,7 @@ import numpy as np
 
 from .config import PI2AANConfig
 from .learner import StrideLearner, StrideOutcome, make_learner
-from .stride import StrideErrorAccumulator
+from .stride import NormalisedStrideErrors, StrideErrorAccumulator
 from .target import Target
 
 __all__ = ["LearningLoop", "LoopOutput"]
@@ -53,7 +58,10 @@ class LearningLoop:
     def __init__(self, cfg: PI2AANConfig, seed: int | None = None, learner: StrideLearner | None = None) -> None:
         self.cfg = cfg
         self.learner = learner if learner is not None else make_learner(cfg, seed)
-        self.acc = StrideErrorAccumulator(cfg.N, cfg.deadband_deg if cfg.cost_error == "deadband" else None)
+        db = cfg.deadband_deg if cfg.cost_error == "deadband" else None
+        self.acc = StrideErrorAccumulator(cfg.N, db)
+        self.stride_frame = ("stride" in (cfg.segment_cost_frame, cfg.epoch_cost_frame))
+        self.normalised = NormalisedStrideErrors(cfg.N, db)
         self.target: Target | None = None
         self.bout: str | None = None   # label of the assisting bout under way
         self.stride: int | None = None
@@ -89,6 +97,7 @@ class LearningLoop:
             self.resume_pending = False
             self.bout, self.stride, self.partial = bout, stride, True
             self.acc.reset()
+            self.normalised.reset()
             out.events += (f"resumed in {bout}",)
         elif bout != self.bout:
             out = LoopOutput()
@@ -96,31 +105,44 @@ class LearningLoop:
             self.stride = stride
             self.partial = True
             self.acc.reset()
+            self.normalised.reset()
             self.reset_learner(stride, out)
             out.events += (f"reset at the start of {bout}",)
         elif stride != self.stride:
             out = LoopOutput()
-            errors = self.acc.finish()
-            valid = (
-                bool(last_stride_valid)
-                and not self.partial
-                and stride == (self.stride or 0) + 1
-                and bool(np.all(np.isfinite(errors)))
-            )
-            if not bool(np.all(np.isfinite(errors))):
-                errors = np.nan_to_num(errors, nan=0.0)  # an invalid stride: the learner skips it anyway
-            outcome = self.learner.step(errors, valid)
+            errors, j_errors = self._stride_errors()
+            finite = bool(np.all(np.isfinite(errors))) and (j_errors is None or bool(np.all(np.isfinite(j_errors))))
+            valid = bool(last_stride_valid) and not self.partial and stride == (self.stride or 0) + 1 and finite
+            if not finite:  # an invalid stride: the learner skips it anyway
+                errors = np.nan_to_num(errors, nan=0.0)
+                j_errors = None if j_errors is None else np.nan_to_num(j_errors, nan=0.0)
+            outcome = self.learner.step(errors, valid, j_errors)
             if outcome.skipped:
                 self.strides_skipped += 1
             else:
                 self.strides_used += 1
             self._publish(outcome, stride, out, reset=False)
             self.acc.reset()
+            self.normalised.reset()
             self.stride = stride
             self.partial = False
         theta_d_deg = self.target.target_at(phi)
-        self.acc.add(phi, math.degrees(theta_m_rad), theta_d_deg)
+        theta_m_deg = math.degrees(theta_m_rad)
+        self.acc.add(phi, theta_m_deg, theta_d_deg)
+        if self.stride_frame:
+            self.normalised.add(theta_m_deg)
         return out
+
+    def _stride_errors(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """The finished stride's segment errors for (7), and for (13) if they are in another frame."""
+        real_time = self.acc.finish()
+        if not self.stride_frame:
+            return real_time, None
+        assert self.target is not None
+        normalised = self.normalised.finish(self.target)
+        seg = normalised if self.cfg.segment_cost_frame == "stride" else real_time
+        j = normalised if self.cfg.epoch_cost_frame == "stride" else real_time
+        return seg, (None if j is seg else j)
 
     def reset_learner(self, stride: int, out: LoopOutput | None = None) -> LoopOutput:
         """Flat landscape, intervention mode; the reset policy applies to ``stride``."""

@@ -3,7 +3,9 @@
 The learner node and the in-process harness both feed every sample through a
 :class:`StrideErrorAccumulator`, so both hand the learner the same numbers. The error is the raw
 θ_d − θ_m of (2), or with ``deadband_deg`` the dead-banded Δθ of (3) (reading note 2,
-docs/reading_notes.md; ``PI2AANConfig.cost_error``).
+docs/reading_notes.md; ``PI2AANConfig.cost_error``). That is the real-time frame: θ_d at the estimated
+phase φ̂, sample by sample. :class:`NormalisedStrideErrors` gives the stride frame of reading note 19:
+the completed stride time-normalised between its boundaries, θ_d at the normalised phase.
 """
 
 from __future__ import annotations
@@ -13,8 +15,9 @@ import math
 import numpy as np
 
 from .impedance import deadband, segment_of
+from .target import Target
 
-__all__ = ["StrideErrorAccumulator"]
+__all__ = ["StrideErrorAccumulator", "NormalisedStrideErrors"]
 
 
 class StrideErrorAccumulator:
@@ -67,3 +70,40 @@ class StrideErrorAccumulator:
         )
         self.reset()
         return out
+
+
+class NormalisedStrideErrors:
+    """The stride frame (reading note 19): the stride's samples time-normalised between its boundaries.
+
+    Sample i of a stride of n equally spaced samples is at the normalised phase 2π·i/n (the first
+    sample is the stride's start, the next stride's first sample its end, as Sec. III-E segments and
+    time-normalises strides at heel strikes); its error is θ_d(2π·i/n) − θ_m,i, raw or dead-banded as in
+    :class:`StrideErrorAccumulator`, in the segment of 2π·i/n. The estimated phase plays no part but
+    in where the stride starts and ends. Only θ_m is kept per sample, the rest is done once a stride.
+    """
+
+    def __init__(self, N: int, deadband_deg: float | None = None) -> None:
+        self.N = int(N)
+        self.deadband_deg = deadband_deg
+        self._theta: list[float] = []
+
+    def reset(self) -> None:
+        self._theta = []
+
+    def add(self, theta_m_deg: float) -> None:
+        self._theta.append(theta_m_deg)
+
+    def finish(self, target: Target) -> np.ndarray:
+        """(N,) RMS error per segment in deg (NaN for a segment without samples), then reset."""
+        n = len(self._theta)
+        sumsq, count = [0.0] * self.N, [0] * self.N
+        for i, theta_m in enumerate(self._theta):
+            phase = 2.0 * math.pi * i / n
+            e = target.target_at(phase) - theta_m
+            if self.deadband_deg is not None:
+                e = float(deadband(e, self.deadband_deg))
+            j = segment_of(phase, self.N)
+            sumsq[j] += e * e
+            count[j] += 1
+        self.reset()
+        return np.array([math.sqrt(s / c) if c > 0 else math.nan for s, c in zip(sumsq, count)], dtype=float)
