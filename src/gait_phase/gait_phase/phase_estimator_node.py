@@ -153,6 +153,7 @@ class PhaseEstimatorNode(Node):
             "heel_strikes_refractory": c.refractory,
             "heel_strikes_outlier": c.outlier,
             "heel_strikes_stale": c.stale,
+            "oscillator_lock_resets": c.lock_resets,
             "last_fault": self._last_fault,
         }
         dropped = sum(v for k, v in self.counts.items() if k.startswith("dropped"))
