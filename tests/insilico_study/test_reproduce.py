@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from insilico_study.reproduce import FINDINGS, findings
+from insilico_study.reproduce import FINDINGS, findings, runs
 
 WINDOWS = {"T-1": (100.0, 200.0), "T-2": (210.0, 310.0), "T-3": (320.0, 420.0), "T-4": (430.0, 530.0)}
 
@@ -68,3 +68,22 @@ def test_the_phase_floor_is_measured_in_the_closed_loop():
     assert pf.samples > 10_000
     assert -5.0 < pf.lag_pct < 5.0 and 0.0 < pf.jitter_pct < 20.0
     assert pf.floor_deadband_deg <= pf.floor_raw_deg
+
+
+def test_the_cost_frame_and_the_phase_source_are_readings_of_the_matrix(repo_root):
+    """Reading note 19 and the phase source, one at a time next to the four principal readings; each
+    run's overrides load as a closed-loop configuration (a misspelt key or value would be refused)."""
+    from insilico_study.closed_loop import load_closed_loop_config
+
+    matrix = runs()
+    assert [f for _, _, f in matrix][:4] == ["reading_1", "reading_2", "reading_3", "reading_4"]
+    by_name = {name: over for name, over, _ in matrix}
+    assert by_name["J (13) on the completed stride"] == {"learner": {"epoch_cost_frame": "stride"}}
+    assert by_name["(7) and (13) on the completed stride"]["learner"]["segment_cost_frame"] == "stride"
+    assert by_name["phase from the oscillator (the paper)"] == {"phase": {"phase_source": "oscillator"}}
+    assert len({f for _, _, f in matrix}) == len(matrix)
+    for _, over, _ in matrix:
+        cfg = load_closed_loop_config(repo_root / "config", "short", 1, overrides=over)
+        for section, values in over.items():
+            for key, value in values.items():
+                assert getattr(getattr(cfg, section), key) == value

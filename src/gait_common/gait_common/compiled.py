@@ -47,6 +47,7 @@ MODULES: tuple[str, ...] = (
     "gait_phase.compensator",
     "gait_phase.convergence",
     "gait_phase.segmentation",
+    "gait_phase.heel_strike_timing",
     "gait_phase.estimator",
     "orthosis_sim.plant",
     "orthosis_sim.events",

@@ -18,6 +18,10 @@ one table of the findings, each reproduced or not, with its numbers:
    the peak);
 7. the RMS error of every PT session is significantly below BSLN (Bonferroni p < 0.05).
 
+Next to them, each one at a time from the configured readings, the frame of the costs (note 19:
+``segment_cost_frame``, ``epoch_cost_frame``) and the phase source (notes 18, 19: ``phase_source``),
+``VARIATIONS``.
+
 It also measures the phase floor of subject 0 (insilico_study.phase_floor): the lag and jitter of
 the estimated phase in the closed loop, and the error they put under J.
 
@@ -41,7 +45,7 @@ from .engine import Engine, EngineSpec, make_engine
 from .phase_floor import measure_phase_floor
 from .study import ROOT_CONFIG, add_engine_arguments, engine_spec, run_command, run_study
 
-__all__ = ["READINGS", "FINDINGS", "findings", "reproduce", "main"]
+__all__ = ["READINGS", "VARIATIONS", "FINDINGS", "findings", "runs", "reproduce", "main"]
 
 #: the two principal readings (docs/reading_notes.md, notes 2 and 5): (name, learner overrides)
 READINGS: tuple[tuple[str, dict[str, str]], ...] = (
@@ -49,6 +53,15 @@ READINGS: tuple[tuple[str, dict[str, str]], ...] = (
     ("raw error, σ² per update", {"cost_error": "raw", "sigma_decay": "update"}),
     ("dead-banded error, σ per stride", {"cost_error": "deadband", "sigma_decay": "stride"}),
     ("dead-banded error, σ² per update", {"cost_error": "deadband", "sigma_decay": "update"}),
+)
+
+#: one reading changed at a time from the configured ones (notes 18, 19): (name, overrides by section)
+VARIATIONS: tuple[tuple[str, dict[str, dict[str, str]]], ...] = (
+    ("J (13) on the completed stride", {"learner": {"epoch_cost_frame": "stride"}}),
+    ("(7) and (13) on the completed stride",
+     {"learner": {"segment_cost_frame": "stride", "epoch_cost_frame": "stride"}}),
+    ("phase from the oscillator (the paper)", {"phase": {"phase_source": "oscillator"}}),
+    ("phase from heel-strike timing alone", {"phase": {"phase_source": "heel_strike"}}),
 )
 
 FINDINGS: tuple[str, ...] = (
@@ -126,6 +139,18 @@ def _t_windows(config_dir: str | Path, profile: str,
     return {b.label: (b.start, b.end) for b in plan.bouts if b.label in T_LABELS}
 
 
+def runs(readings: tuple[tuple[str, dict[str, str]], ...] = READINGS,
+         variations: tuple[tuple[str, dict[str, dict[str, str]]], ...] = VARIATIONS) -> list[tuple[str, dict, str]]:
+    """The studies of the matrix: (name, overrides by section, output folder)."""
+    out: list[tuple[str, dict, str]] = [
+        (name, {"learner": dict(changes)}, f"reading_{i}") for i, (name, changes) in enumerate(readings, 1)]
+    out += [(name, {k: dict(v) for k, v in over.items()}, f"variation_{i}")
+            for i, (name, over) in enumerate(variations, 1)]
+    out.append(("non-learner population, configured readings", {"sim": {"population_kind": "non-learner"}},
+                "non_learner"))
+    return out
+
+
 def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper", workers: int | None = None,
               config_dir: str | Path = ROOT_CONFIG, readings: tuple[tuple[str, dict[str, str]], ...] = READINGS,
               progress: bool = True, engine: Engine | None = None, resume: bool = False) -> list[dict[str, Any]]:
@@ -135,11 +160,8 @@ def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper",
         with make_engine(EngineSpec(workers=workers)) as eng:
             return reproduce(subjects, seed, out, profile, workers, config_dir, readings, progress, eng, resume)
     windows = _t_windows(config_dir, profile)
-    runs = [(name, {"learner": dict(changes)}, f"reading_{i}") for i, (name, changes) in enumerate(readings, 1)]
-    runs.append(("non-learner population, configured readings", {"sim": {"population_kind": "non-learner"}},
-                 "non_learner"))
     rows = []
-    for name, over, folder in runs:
+    for name, over, folder in runs(readings):
         summary = run_study("pi2aan", subjects, seed, out / folder, profile, workers, config_dir, over,
                             figures=True, progress=progress, engine=engine, resume=resume)
         rows.append({"reading": name, "folder": folder, "overrides": over, "findings": findings(summary, windows)})
