@@ -181,12 +181,17 @@ class PhaseEstimator:
         """Phi from the heel-strike timing: whole turns at the last heel strike plus the elapsed share
         of the stride. While the next heel strike is late, 'heel_strike' holds Phi just below the next
         turn (a missed one then makes a long stride that the segmentation marks invalid); 'hybrid'
-        goes on at the oscillator's pace, or at the timing's own if the oscillator disagrees with it."""
+        goes on at the oscillator's pace, or at the timing's own if the oscillator disagrees with it, and
+        after ``heel_strike_timeout_periods`` without a heel strike waits below the next turn."""
         frac = self.timing.fraction(t)
         if frac < _BELOW_ONE:
             return TWO_PI * (self._hs_turn + max(frac, 0.0))
         if not self._hybrid:
             return TWO_PI * (self._hs_turn + _BELOW_ONE)
+        if frac > self.cfg.heel_strike_timeout_periods:
+            # no heel strike for the timeout: the person stopped; wait just below the next turn, where
+            # walking will start again (as 'heel_strike' waits)
+            return TWO_PI * (math.floor(self._big_phi / TWO_PI) + _BELOW_ONE)
         step = TWO_PI * self.dt / self.timing.interval
         osc_step = osc_big_phi - self._osc_big_phi_prev
         if abs(osc_step / step - 1.0) <= self.cfg.convergence_period_tolerance:

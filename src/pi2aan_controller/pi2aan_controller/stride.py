@@ -65,9 +65,7 @@ class StrideErrorAccumulator:
 
         A segment without samples is NaN: the caller must treat the stride as invalid.
         """
-        out = np.array(
-            [math.sqrt(s / c) if c > 0 else math.nan for s, c in zip(self._sumsq, self._count)], dtype=float
-        )
+        out = segment_rms(self._sumsq, self._count)
         self.reset()
         return out
 
@@ -106,4 +104,9 @@ class NormalisedStrideErrors:
             sumsq[j] += e * e
             count[j] += 1
         self.reset()
-        return np.array([math.sqrt(s / c) if c > 0 else math.nan for s, c in zip(sumsq, count)], dtype=float)
+        return segment_rms(sumsq, count)
+
+
+def segment_rms(sumsq: list[float], count: list[int]) -> np.ndarray:
+    """(N,) √(Σe²/n) per segment in deg; NaN where a segment has no samples (the stride is then invalid)."""
+    return np.array([math.sqrt(s / c) if c > 0 else math.nan for s, c in zip(sumsq, count)], dtype=float)
