@@ -4,8 +4,9 @@
 
 Real walking: the gaitalytics treadmill trial (data/real_walking, tests/real_walking.py), its strides looped
 12 times end to end, both sides. Simulated: subjects 0-2 of the default population (seed 0) open loop
-(orthosis transparent, 120 s), and with --closed-loop the same subjects through the in-process paper-free
-"short" protocol (insilico_study.closed_loop), scored over the assisted (T) samples. Each case is run with
+(orthosis transparent, 120 s), and with --closed-loop the same subjects through the in-process
+"short" protocol (insilico_study.closed_loop), scored over the walking samples of the T bouts, with in
+parentheses the max over those at which the estimator was converged. Each case is run with
 every heel strike and with a share --drop of them removed (seeded). Errors are |φ̂ − φ| in % of the cycle,
 scored from the 21st true stride on (open loop) and over every converged-or-not sample in scope.
 """
@@ -89,20 +90,23 @@ def sim_open_loop_case(index: int, source: str, drop: float, seconds: float = 12
     return rms_max(phase_error_pct(np.asarray(phi), tp)[start:])
 
 
-def sim_closed_loop_case(index: int, source: str, drop: float) -> tuple[float, float]:
+def sim_closed_loop_case(index: int, source: str, drop: float) -> tuple[float, ...]:
     from insilico_study.closed_loop import ClosedLoop, load_closed_loop_config
 
     over = {"sim": {"subject_index": index, "population_seed": 0, "event_miss_rate": drop},
             "phase": {"phase_source": source}}
     cfg = load_closed_loop_config(ROOT / "config", "short", index, overrides=over)
     errs: list[float] = []
+    conv: list[bool] = []
 
     def on_sample(k, s, ps, cmd, bout) -> None:
         if bout is not None and bout.assist and s.walking:
             errs.append(abs((ps.phi - s.true_phase + math.pi) % TWO_PI - math.pi) * (100.0 / TWO_PI))
+            conv.append(ps.converged)
 
     ClosedLoop(cfg, seed=index, on_sample=on_sample).run()
-    return rms_max(np.asarray(errs))
+    e = np.asarray(errs)
+    return (*rms_max(e), float(np.max(e[np.asarray(conv)])))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -121,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, case in cases:
         for label, d in (("all", 0.0), ("missed", a.drop)):
             cells = [case(src, d) for src in SOURCES]
-            print(f"| {name} | {label} | " + " | ".join(f"{r:.2f} / {m:.1f}" for r, m in cells) + " |", flush=True)
+            text = [f"{c[0]:.2f} / {c[1]:.1f}" + (f" ({c[2]:.1f})" if len(c) > 2 else "") for c in cells]
+            print(f"| {name} | {label} | " + " | ".join(text) + " |", flush=True)
     return 0
 
 
