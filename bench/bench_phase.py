@@ -38,7 +38,7 @@ def line(figure: str, value: float, limit: float, fmt: str = "{:.2f}") -> None:
 
 
 def cost_us(fs: float, strides: int, repeats: int) -> float:
-    cfg = PhaseEstimatorConfig(sample_rate_hz=fs)
+    cfg = PhaseEstimatorConfig(sample_rate_hz=fs)  # the default source (hybrid); the oscillator runs in every source
     w = walk(seed=0, n_strides=strides, fs=fs, noise_deg=0.5, miss_rate=0.05)
     best = math.inf
     for _ in range(repeats):
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     for seed in range(a.seeds):
         for miss in (0.05, 0.0):
             w = walk(seed=seed, n_strides=a.strides, noise_deg=0.5, cv=0.02, jitter_s=0.005, miss_rate=miss)
-            out = run_estimator(PhaseEstimator(PhaseEstimatorConfig()), w)
+            out = run_estimator(PhaseEstimator(PhaseEstimatorConfig(phase_source="oscillator")), w)
             c = np.array([s.converged for s in out])
             first = int(np.argmax(c))
             m = np.arange(len(w.t)) >= first
