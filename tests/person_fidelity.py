@@ -6,8 +6,9 @@ Shared by tests/orthosis_sim/test_person_fidelity.py and scripts/fit_person_vari
   band each simulated statistic must fall in, derived from the data alone (see acceptance_bands);
 - :func:`phase_rms_real` / :func:`phase_rms_simulated`: the RMS phase error of the project's estimator
   (as configured in config/gait_phase.yaml) on the looped real strides and on the simulated person's
-  open-loop walking, scored the same way: from the 21st stride on, against the true phase, with the
-  heel strikes at the true stride starts on both sides (so the foot switches' latency is not scored).
+  open-loop walking, scored the same way: started at a heel strike, scored from the 21st stride on
+  against the phase that the detected heel strikes define (the lab's events on the real side, the
+  foot switches on the simulated side), those heel strikes being the estimator's input.
 """
 
 from __future__ import annotations
@@ -99,14 +100,22 @@ def phase_rms_real(side: str, phase_source: str, repeats: int = 10) -> float:
     return _score(t, angle, phase, t[starts], phase_source=phase_source)
 
 
-def true_heel_strikes(t: np.ndarray, phase: np.ndarray) -> np.ndarray:
-    """The true heel strikes of a simulated walk: where the true phase wraps, each placed between its
-    two samples at the ending stride's rate."""
-    k = np.nonzero(np.diff(phase) < -math.pi)[0]  # sample k ends a stride, k + 1 starts one
-    rate = (phase[k] - phase[k - 1]) / (t[k] - t[k - 1])
-    return t[k] + (TWO_PI - phase[k]) / rate
+def event_phase(t: np.ndarray, heel_strikes: np.ndarray) -> np.ndarray:
+    """2π·(t − t_hs,k)/(t_hs,k+1 − t_hs,k) between consecutive heel strikes (NaN outside them): the
+    phase as the real recording's events define it."""
+    k = np.searchsorted(heel_strikes, t, side="right") - 1
+    ok = (k >= 0) & (k < heel_strikes.size - 1)
+    kk = np.clip(k, 0, heel_strikes.size - 2)
+    phase = TWO_PI * (t - heel_strikes[kk]) / (heel_strikes[kk + 1] - heel_strikes[kk])
+    return np.where(ok, phase, np.nan)
 
 
-def phase_rms_simulated(subject: Subject | None, phase_source: str, seconds: float = 115.0, seed: int = 1) -> float:
-    t, angle, phase, _ = walk_unassisted(subject, seconds=seconds, seed=seed)
-    return _score(t, angle, phase, true_heel_strikes(t, phase), phase_source=phase_source)
+def phase_rms_simulated(subject: Subject | None, phase_source: str, seconds: float = 120.0, seed: int = 1) -> float:
+    """The estimator on the person's open-loop walking, treated as the real recording is: the heel
+    strikes are the detected ones (the foot switches, as the lab's events on the real side), the
+    phase is defined between them, and the estimator starts at one. (Started mid-stride, the
+    estimator on this branch can lock at half the gait frequency for tens of strides — an estimator
+    defect of issue 26, item 2, not a property of the walker.)"""
+    t, angle, _, hs = walk_unassisted(subject, seconds=seconds, seed=seed)
+    k, m = int(np.searchsorted(t, hs[0])), int(np.searchsorted(t, hs[-1]))
+    return _score(t[k:m], angle[k:m], event_phase(t[k:m], hs), hs, phase_source=phase_source)

@@ -12,7 +12,7 @@ def test_person_set_fixes_parameters_after_the_draw():
     for bad, match in (("torque_perseption_nm=1", "did you mean 'torque_perception_nm'"),
                        ("slack_rate=abc", "slack_rate = 'abc': expected a number"),
                        ("slack_rate", "expected name=value"),
-                       ("torque_perception_nm=-1", "out-of-range torque_perception_nm")):
+                       ("torque_perception_nm=-1", "parameter 'torque_perception_nm' = -1.0: expected a number in (0")):
         try:
             SimConfig(person_set=bad)
         except ConfigError as exc:

@@ -278,9 +278,18 @@ def test_deflection_has_the_sign_of_the_torque(tau, _):
 
 @pytest.mark.parametrize("rate, physics", [(400.0, 1200.0), (1000.0, 1000.0), (200.0, 2000.0)])
 def test_other_sample_and_physics_rates_give_the_same_gait(rate, physics):
-    sim = Simulation(SimConfig(sample_rate_hz=rate, physics_rate_hz=physics), seed=2)
-    S = run(sim, int(8 * rate))
-    tgt = target_deg(sim.baseline_cycle(1000))
-    J = stride_costs(np.array([s.true_phase for s in S]), np.array([s.angle_rad for s in S]) / DEG, tgt)
-    assert 2.2 <= J.mean() <= 2.8
-    assert sim.plant.substeps == int(physics / rate)
+    """The strides are drawn per stride, so other rates walk the same strides: J of the unassisted
+    person against a 5-deg bump (2.99 deg at 100 Hz, seed 2: the bump plus the person's variability)
+    moves only by the sampling and the motor noise's discretisation."""
+
+    def mean_j(rate, physics):
+        sim = Simulation(SimConfig(sample_rate_hz=rate, physics_rate_hz=physics), seed=2)
+        S = run(sim, int(8 * rate))
+        tgt = target_deg(sim.baseline_cycle(1000))
+        J = stride_costs(np.array([s.true_phase for s in S]), np.array([s.angle_rad for s in S]) / DEG, tgt)
+        assert sim.plant.substeps == int(physics / rate)
+        return J.mean()
+
+    j = mean_j(rate, physics)
+    assert 2.5 <= j <= 3.4
+    assert abs(j - mean_j(100.0, 1000.0)) <= 0.1

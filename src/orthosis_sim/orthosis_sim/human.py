@@ -1,4 +1,4 @@
-"""The simulated person: who they are (Subject) and how they learn (MotorLearner).
+"""The simulated person: how they learn (MotorLearner); who they are is orthosis_sim.subject.Subject.
 
 The learning model (docs/person_model.md gives the equations, parameter values and sources):
 
@@ -26,113 +26,13 @@ No rclpy here; everything is deterministic given the arrays passed in.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from .subject import Subject
+
 __all__ = ["Subject", "MotorLearner"]
-
-
-@dataclass(frozen=True)
-class Subject:
-    """One simulated participant. Defaults are the population means (docs/person_model.md)."""
-
-    name: str = "default"
-    # --- gait -------------------------------------------------------------------------------
-    stride_time_s: float = 1.10        # treadmill 1 m/s, adult (cadence ~109 steps/min)
-    stride_time_cv: float = 0.015      # stride-to-stride CV of treadmill walking (Hausdorff 2007: 1–2 %)
-    stride_time_ar: float = 0.5        # AR(1) correlation of successive stride times
-    toe_off_frac: float = 0.62         # stance ~62 % of the cycle at slow speed (Perry 2010)
-    toe_off_sd: float = 0.005          # stride-to-stride s.d. of toe-off (fraction of cycle)
-    rom_scale: float = 1.0             # range of motion relative to the authored baseline
-    offset_deg: float = 0.0            # constant shift of the baseline
-    shape_deg: tuple[float, ...] = ()  # per-subject smooth shape deviation: (a1, b1, a2, b2, …) deg
-    shape_sd_deg: float = 1.1          # stride-to-stride shape variability: measured SD 0.96 deg (calibration)
-    motor_noise_nm: float = 0.05       # within-stride motor noise torque (s.d., N·m): 2–4 % of a few N·m
-    motor_noise_tc_s: float = 0.08     # its correlation time: force-noise spectra lie below 2 Hz
-    # --- limb and own impedance (Lee & Hogan 2015; Rouse et al. 2014) ------------------------
-    inertia_kgm2: float = 0.025        # foot + shoe + worn orthosis about the ankle axis (Winter 2009 foot segment
-                                       # + ~0.4 kg of orthosis)
-    k_swing_nm_rad: float = 20.0       # own ankle stiffness in swing (low: Lee & Hogan 2015)
-    k_stance_nm_rad: float = 250.0     # in mid/late stance, foot on the ground (Rouse et al. 2014)
-    damping_ratio: float = 0.6         # B = 2 ζ sqrt(K I)
-    # --- motor learning (per stride; Smith et al. 2006 form) ---------------------------------
-    # split-belt treadmill adaptation fitted per stride (Roemmich, Long & Bastian 2016)
-    a_fast: float = 0.9335
-    b_fast: float = 0.0918
-    a_slow: float = 0.9978
-    b_slow: float = 0.0143
-    tau_fast_rest_s: float = 22.5      # labile share of adaptation decays with τ ≈ 22.5 s at rest
-    tau_slow_rest_s: float = 1800.0    # slow state fades over tens of minutes of rest
-    # --- knowledge of the target (reading notes 14, 16) --------------------------------------
-    knowledge_rate: float = 0.3        # per stride, at fully perceptible torque
-    torque_perception_nm: float = 0.2  # torque scale at which guidance becomes perceptible (no walking data)
-    knowledge_tau_s: float = 2400.0    # how long knowledge of the target persists without guidance
-    slack_rate: float = 0.014          # per stride, at fully perceptible assistance (no data: log-centre of 0.002–0.1)
-    field_memory_strides: float = 10.0  # window of the authority estimate (strides)
-
-    def __post_init__(self) -> None:
-        checks = {
-            "stride_time_s": 0.5 <= self.stride_time_s <= 2.5,
-            "stride_time_cv": 0.0 <= self.stride_time_cv <= 0.1,
-            "stride_time_ar": 0.0 <= self.stride_time_ar < 1.0,
-            "toe_off_frac": 0.52 <= self.toe_off_frac <= 0.72,
-            "toe_off_sd": 0.0 <= self.toe_off_sd <= 0.03,
-            "rom_scale": 0.5 <= self.rom_scale <= 1.5,
-            "shape_sd_deg": 0.0 <= self.shape_sd_deg <= 5.0,
-            "motor_noise_nm": 0.0 <= self.motor_noise_nm <= 2.0,
-            "motor_noise_tc_s": 0.0 < self.motor_noise_tc_s <= 1.0,
-            "inertia_kgm2": 0.001 <= self.inertia_kgm2 <= 0.1,
-            "k_swing_nm_rad": 1.0 <= self.k_swing_nm_rad <= 500.0,
-            "k_stance_nm_rad": 1.0 <= self.k_stance_nm_rad <= 2000.0,
-            "damping_ratio": 0.05 <= self.damping_ratio <= 3.0,
-            "a_fast": 0.0 <= self.a_fast < 1.0,
-            "a_slow": 0.0 <= self.a_slow <= 1.0,
-            "b_fast": 0.0 <= self.b_fast <= 1.0,
-            "b_slow": 0.0 <= self.b_slow <= 1.0,
-            "tau_fast_rest_s": self.tau_fast_rest_s > 0,
-            "tau_slow_rest_s": self.tau_slow_rest_s > 0,
-            "knowledge_rate": 0.0 <= self.knowledge_rate <= 1.0,
-            "torque_perception_nm": self.torque_perception_nm > 0,
-            "knowledge_tau_s": self.knowledge_tau_s > 0,
-            "field_memory_strides": self.field_memory_strides >= 1.0,
-            "slack_rate": 0.0 <= self.slack_rate <= 0.5,
-        }
-        bad = [k for k, ok in checks.items() if not ok]
-        if bad:
-            raise ValueError(
-                f"Subject '{self.name}': out-of-range {', '.join(f'{k} = {getattr(self, k)!r}' for k in bad)}"
-            )
-        if len(self.shape_deg) % 2:
-            raise ValueError(
-                f"Subject '{self.name}': shape_deg needs (a_h, b_h) pairs, got {len(self.shape_deg)} values"
-            )
-
-    @classmethod
-    def default(cls) -> Subject:
-        """The population-mean subject (the one the acceptance tests use)."""
-        return cls()
-
-    def with_(self, **changes) -> Subject:
-        return replace(self, **changes)
-
-    def stiffness(self, u: np.ndarray) -> np.ndarray:
-        """Own ankle stiffness K_h(u) (N·m/rad) over the cycle fraction u.
-
-        High while the foot is loaded (8 %…toe-off − 8 %), low in swing (toe-off + 3 %…96 %), with
-        raised-cosine transitions (Lee & Hogan 2015; Lee, Rouse & Krebs 2016).
-        """
-        u = np.asarray(u, dtype=float) % 1.0
-        to = self.toe_off_frac
-        w = np.zeros_like(u)
-        w[(u >= 0.08) & (u <= to - 0.08)] = 1.0
-        r1 = (u > to - 0.08) & (u < to + 0.03)  # unloading ramp
-        w[r1] = 0.5 * (1 + np.cos(np.pi * (u[r1] - (to - 0.08)) / 0.11))
-        r2 = u >= 0.96
-        w[r2] = 0.5 * (1 - np.cos(np.pi * (u[r2] - 0.96) / 0.12))
-        r3 = u < 0.08
-        w[r3] = 0.5 * (1 - np.cos(np.pi * (u[r3] + 0.04) / 0.12))
-        return self.k_swing_nm_rad + (self.k_stance_nm_rad - self.k_swing_nm_rad) * w
 
 
 @dataclass

@@ -1,13 +1,14 @@
 """The simulated person's normative sagittal ankle angle over the gait cycle (treadmill, ~1 m/s).
 
-An authored model, not fitted data: a shape-preserving (PCHIP) periodic curve through landmarks
-of the typical adult ankle pattern at slow walking speed (Perry & Burnfield, *Gait Analysis*, 2010;
-Winter, *Biomechanics and Motor Control of Human Movement*, 2009): heel strike slightly
-plantarflexed (0 %), loading-response plantarflexion (~5 %), progressive stance dorsiflexion to a
-maximum near 47 %, rapid push-off plantarflexion to a minimum just after toe-off (~65 %), and a
-swing dorsiflexion peak near 83 % that clears the foot. Per-subject differences warp the landmark
-timing (toe-off), scale the range of motion and shift the curve; docs/person_model.md lists the
-landmarks and how they compare with a published normative band.
+An authored model: a shape-preserving (PCHIP) periodic curve through landmarks of the typical adult
+ankle pattern at slow walking speed (Perry & Burnfield, *Gait Analysis*, 2010; Winter, *Biomechanics
+and Motor Control of Human Movement*, 2009): heel strike slightly plantarflexed (0 %),
+loading-response plantarflexion (~5 %), progressive stance dorsiflexion to a maximum near 47 %, rapid
+push-off plantarflexion to a minimum just after toe-off (~65 %), and a swing dorsiflexion peak near
+83 % that clears the foot. Its range of motion (26 deg, fundamental 6.0 deg) is that of rom_scale = 1;
+the person's default rom_scale is fitted to the real treadmill recording (orthosis_sim.subject).
+Per-subject differences warp the landmark timing (toe-off), scale the range of motion and shift the
+curve; docs/person_model.md lists the landmarks and how they compare with a published normative band.
 
 Angles are in degrees here (the landmarks are authored in degrees); the simulation converts once.
 """

@@ -23,6 +23,7 @@ import numpy as np
 from .config import SimConfig, SimNodeConfig
 from .events import FootSwitchModel, SwitchTimeline
 from .human import MotorLearner, Subject
+from .gait_variability import DRAWS_PER_STRIDE, ShapeProcess, envelope, push_off_bump, stride_angles
 from .normative_gait import BaselineShape, _interp_periodic, stride_perturbation
 from .plant import AnklePlant
 
@@ -31,7 +32,6 @@ __all__ = ["SimConfig", "SimNodeConfig", "SensorSample", "Simulation"]
 DEG = math.pi / 180.0
 _K_TABLE = 200        # phase entries of the stiffness/transition table (+1 for standing)
 _NOISE_BLOCK = 4096
-_SHAPE_NORM = math.sqrt(0.375 * sum(1.0 / h**2 for h in range(1, 5)))
 _BELOW_ONE = float(np.nextafter(1.0, 0.0))
 _TWO_PI = 2.0 * math.pi
 
@@ -98,19 +98,10 @@ class Simulation:
         self._grid_u = grid_u
         self._base = base
         self._dbase = dbase
-        # stacked grid for the per-stride interpolation: θ_b, dθ_b/du, then for h = 1..4 the
-        # windowed cos/sin harmonics (8 rows) and their slopes (8 rows)
-        rows = [base, dbase]
-        harm, dharm = [], []
-        for h in range(1, 5):
-            for col in range(2):
-                c = np.zeros((4, 2))
-                c[h - 1, col] = 1.0
-                p_, dp_ = stride_perturbation(c, grid_u)
-                harm.append(p_)
-                dharm.append(dp_)
-        self._grid_all = np.stack(rows + harm + dharm)
-        self._coeff_scale = (s.shape_sd_deg / _SHAPE_NORM) / np.repeat(np.arange(1, 5), 2)
+        # stride-to-stride variability (gait_variability): the shape's envelope, the push-off warp
+        self._env = envelope(grid_u, s.shape_sd_deg, s.shape_envelope)
+        self._bump = push_off_bump(grid_u, s.toe_off_frac)
+        self._shape = ShapeProcess(s.shape_corner_harmonic)
         # plant: one transition per phase entry, plus standing (foot flat, stance stiffness)
         ku = (np.arange(_K_TABLE) + 0.5) / _K_TABLE
         k = np.append(s.stiffness(ku), s.k_stance_nm_rad)
@@ -233,11 +224,12 @@ class Simulation:
     def _new_stride(self, t0: float) -> _Stride:
         s = self.subject
         r = self._r_stride
-        z = r.standard_normal(2 + 2 * 4)  # fixed draws per stride
+        z = r.standard_normal(DRAWS_PER_STRIDE)  # fixed draws per stride
         dev = s.stride_time_ar * self._prev_T_dev + math.sqrt(1 - s.stride_time_ar**2) * s.stride_time_cv * z[0]
         self._prev_T_dev = dev
         dur = s.stride_time_s * (1.0 + dev)
-        toe = min(0.72, max(0.52, s.toe_off_frac + s.toe_off_sd * z[1]))
+        shift = s.toe_off_sd * z[1] + s.toe_off_stride_coupling * dev  # push-off timing (fraction of the cycle)
+        toe = min(0.72, max(0.52, s.toe_off_frac + shift))
         rate = self.cfg.sample_rate_hz
         k0 = math.ceil(t0 * rate - 1e-9)
         k1 = math.ceil((t0 + dur) * rate - 1e-9)  # first sample of the next stride
@@ -245,13 +237,11 @@ class Simulation:
         st = _Stride(t0, dur, k0, n)
         u = (np.arange(k0, k1) / rate - t0) / dur
         np.clip(u, 0.0, _BELOW_ONE, out=u)
-        # one interpolation of the stacked grid: baseline, its slope, and the windowed harmonics of
-        # the stride-to-stride shape variability with their slopes (baseline.stride_perturbation)
-        y = _interp_periodic(self._grid_all, u)
-        # a_h, b_h ~ N(0, (c/h)²): E[δ²] = 3/8 · c² · Σ 1/h², so c = sd / sqrt(3/8 · Σ 1/h²)
-        coeffs = z[2:] * self._coeff_scale
-        th = y[0] + coeffs @ y[2:10] + self.learner.learned_at(u)
-        slope = y[1] + coeffs @ y[10:18]  # deg per cycle; only the first sample's velocity reads it
+        # the mean curve warped at push-off plus the shape process (gait_variability.stride_angles)
+        th = stride_angles(u, self._base, self._env, self._bump, shift, self._shape.next_stride(z[2:]))
+        th += self.learner.learned_at(u)
+        # deg per cycle; only the first sample's velocity reads it
+        slope = np.gradient(th, u) if n >= 2 else _interp_periodic(self._dbase, u)
         st.u = u
         st.phase = (_TWO_PI * u).tolist()
         st.th = (th * DEG).tolist()
