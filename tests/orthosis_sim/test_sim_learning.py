@@ -57,23 +57,31 @@ def test_torque_law_worked_values():
 
 def test_learning_under_assist_as_needed(default_aan):
     j, _ = default_aan
-    assert 2.2 < j["BSLN"] < 2.8                 # J_init
-    assert j["PT-1"] < 0.75 * j["BSLN"]         # learned: post-training error well below baseline
+    assert 2.2 < j["BSLN"] < 2.8                 # J_init (2.70 deg, seed 11)
+    # learned: post-training error below baseline. With the person of issue 26 (real variability
+    # structure) PT-1 is 0.86 BSLN (2.32 / 2.70 deg); the former person reached < 0.75. Larger swing
+    # variability engages the dead-banded field more often, which lowers the authority the person
+    # learns with: without stride variability PT-1 is 0.52 BSLN (1.30 / 2.48 deg).
+    assert j["PT-1"] < 0.9 * j["BSLN"]
     # Whether the controller then reaches compliance is not the person model's property: with the
     # calibrated stride-to-stride variability it depends on the reading of the cost (reading
     # note 2), which pi2aan-reproduce measures on the project's own controller.
 
 
 def test_forgetting_across_post_training(default_aan):
+    """PT-1 < PT-2, PT-3 < BSLN. PT-2 and PT-3 (2.53, 2.51 deg) are the same within the sampling
+    error of a 55-stride window (SE about 0.05 deg) once most of the fast state has decayed."""
     j, _ = default_aan
-    assert j["PT-1"] < j["PT-2"] < j["PT-3"] < j["BSLN"], j
+    assert j["PT-1"] < min(j["PT-2"], j["PT-3"]) and max(j["PT-2"], j["PT-3"]) < j["BSLN"], j
+    assert j["PT-1"] < j["PT-3"] - 0.1, j
 
 
 def test_slacking_stiff_assistance_leaves_less_retention(default_aan, default_stiff):
     aan, _ = default_aan
     stiff, _ = default_stiff
-    for pt in ("PT-1", "PT-2", "PT-3"):
-        assert stiff[pt] > aan[pt] + 0.2, (pt, stiff[pt], aan[pt])
+    # measured (stiff − AAN): PT-1 +0.33, PT-2 +0.21, PT-3 +0.13 deg (the former person: > 0.2 each)
+    for pt, margin in (("PT-1", 0.2), ("PT-2", 0.1), ("PT-3", 0.05)):
+        assert stiff[pt] > aan[pt] + margin, (pt, stiff[pt], aan[pt])
     assert stiff["PT-1"] < stiff["BSLN"]        # some learning still: the field does not remove all error
 
 
@@ -82,8 +90,12 @@ def test_no_guidance_no_learning():
     sim = Simulation(SimConfig(), Subject.default(), seed=3)
     costs, _ = run_protocol(sim, ConstantGain(0.0),
                             [("BSLN", 60.0, True, False), ("T-1", 300.0, True, True), ("PT-1", 60.0, True, False)])
-    assert abs(np.mean(costs["PT-1"][-40:]) - np.mean(costs["BSLN"][-40:])) < 0.1
     assert np.all(sim.learner.knowledge == 0.0)
+    assert np.all(sim.learner.learned_deg == 0.0)  # nothing learned: the same person before and after
+    # so J differs only by the strides' own spread: within 3 standard errors of the difference
+    a, b = np.asarray(costs["PT-1"][-40:]), np.asarray(costs["BSLN"][-40:])
+    se = math.sqrt(a.var(ddof=1) / a.size + b.var(ddof=1) / b.size)
+    assert abs(a.mean() - b.mean()) < 3 * se, (a.mean(), b.mean(), se)
 
 
 def test_population_subject_learns_and_forgets():

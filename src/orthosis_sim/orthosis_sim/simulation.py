@@ -22,8 +22,8 @@ import numpy as np
 
 from .config import SimConfig, SimNodeConfig
 from .events import FootSwitchModel, SwitchTimeline
-from .human import MotorLearner, Subject
 from .gait_variability import DRAWS_PER_STRIDE, ShapeProcess, envelope, push_off_bump, stride_angles
+from .human import MotorLearner, Subject
 from .normative_gait import BaselineShape, _interp_periodic, stride_perturbation
 from .plant import AnklePlant
 

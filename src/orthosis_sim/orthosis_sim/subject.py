@@ -93,8 +93,8 @@ class Subject(Config):
                                           "shape deviation (a1, b1, a2, b2, …)", draw=Draw("harmonics", 0.6))
     shape_sd_deg: float = person(0.80, lo=0.0, hi=5.0, unit="deg", doc="RMS over the cycle of the SD of the "
                                  "stride-to-stride shape deviation (fitted)", draw=Draw("lognormal", 0.3, 0.35, 1.7))
-    shape_envelope: tuple[float, ...] = person((0.224, -0.179, -0.18, -0.057), lo=-5.0, hi=5.0, doc="log-envelope of that SD "
-                                               "over the cycle, (a1, b1, a2, b2) (fitted)")
+    shape_envelope: tuple[float, ...] = person((0.224, -0.179, -0.18, -0.057), lo=-5.0, hi=5.0,
+                                               doc="log-envelope of that SD over the cycle, (a1, b1, a2, b2) (fitted)")
     shape_corner_harmonic: float = person(2.29, lo=0.0, hi=25.0, lo_open=True, doc="corner of the shape process's "
                                           "spectrum, harmonics of the stride (fitted)")
     motor_noise_nm: float = person(0.05, lo=0.0, hi=2.0, unit="N·m", doc="within-stride motor noise torque (SD)",
