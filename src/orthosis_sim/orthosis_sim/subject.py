@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, replace
 from types import MappingProxyType
-from typing import Any, ClassVar, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -67,8 +67,6 @@ def person(default: Any, *, lo: float | None = None, hi: float | None = None, lo
 @dataclass(frozen=True)
 class Subject(Config):
     """One simulated participant. Defaults are the population means (docs/person_model.md)."""
-
-    node_name: ClassVar[str] = "orthosis_sim"
 
     name: str = param("default", doc="the subject's label in results")
     # --- gait -----------------------------------------------------------------------------------
