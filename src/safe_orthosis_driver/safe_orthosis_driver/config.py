@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from gait_common.config import Config, ConfigError, param
 
-__all__ = ["DriverConfig", "EmulatorConfig", "check_address"]
+__all__ = ["SafetyConfig", "DriverConfig", "EmulatorConfig", "check_address"]
 
 
 def check_address(name: str, address: str, allow_non_loopback: bool) -> None:
@@ -32,18 +32,12 @@ def check_address(name: str, address: str, allow_non_loopback: bool) -> None:
 
 
 @dataclass(frozen=True)
-class DriverConfig(Config):
-    """Everything the driver enforces. Angles of the range of motion in degrees (a person's words)."""
+class SafetyConfig(Config):
+    """What a driver enforces whatever the controller sends: the rules of safety.SafetySupervisor.
 
-    node_name = "orthosis_driver"
-
-    host_address: str = param("127.0.0.1", doc="address the driver binds for sensor frames")
-    host_port: int = param(47011, lo=1024, hi=65535, doc="port the driver binds for sensor frames")
-    board_address: str = param("127.0.0.1", doc="address of the board; frames from elsewhere are dropped")
-    board_port: int = param(
-        47012, lo=1024, hi=65535, doc="port of the board (commands go there, sensor frames must come from it)"
-    )
-    allow_non_loopback: bool = param(False, doc="allow a board address outside 127.0.0.0/8 (real hardware only)")
+    Shared by every driver node (the SAFE board's here, opensourceleg's in osl_orthosis_driver), so
+    the limits have one declaration, one range and one meaning (gait_common.device_contract).
+    """
 
     sample_rate_hz: float = param(
         400.0, lo=10.0, hi=2000.0, doc="board sample rate (the torque loop's, paper Sec. III-B)", unit="Hz"
@@ -66,7 +60,6 @@ class DriverConfig(Config):
     command_watchdog_s: float = param(
         0.05, lo=0.0, hi=1.0, lo_open=True, doc="no command for this long: zero torque", unit="s"
     )
-    heartbeat_hz: float = param(100.0, lo=1.0, hi=1000.0, doc="rate of heartbeat / watchdog checks", unit="Hz")
     sensor_timeout_s: float = param(
         0.1, lo=0.0, hi=5.0, lo_open=True, doc="no new sensor frame for this long: latched fault", unit="s"
     )
@@ -88,22 +81,42 @@ class DriverConfig(Config):
             "(/orthosis/set_transparent changes it)",
     )
     diagnostics_hz: float = param(1.0, lo=0.1, hi=50.0, doc="rate of /diagnostics", unit="Hz")
-    latency_window: int = param(2000, lo=10, hi=1000000, doc="samples kept for latency percentiles")
 
     def check(self) -> None:
-        check_address("host_address", self.host_address, self.allow_non_loopback)
-        check_address("board_address", self.board_address, self.allow_non_loopback)
         if self.angle_min_deg >= self.angle_max_deg:
             raise ConfigError(
                 f"parameters 'angle_min_deg' = {self.angle_min_deg} and 'angle_max_deg' = {self.angle_max_deg}: "
                 "expected angle_min_deg < angle_max_deg"
             )
+        if self.command_watchdog_s * 1000.0 > 0xFFFF:
+            raise ConfigError("parameter 'command_watchdog_s': expected at most 65.535 s")
+
+
+@dataclass(frozen=True)
+class DriverConfig(SafetyConfig):
+    """The SAFE board's driver: the safety rules plus the UDP link. Angles in degrees (a person's words)."""
+
+    node_name = "orthosis_driver"
+
+    host_address: str = param("127.0.0.1", doc="address the driver binds for sensor frames")
+    host_port: int = param(47011, lo=1024, hi=65535, doc="port the driver binds for sensor frames")
+    board_address: str = param("127.0.0.1", doc="address of the board; frames from elsewhere are dropped")
+    board_port: int = param(
+        47012, lo=1024, hi=65535, doc="port of the board (commands go there, sensor frames must come from it)"
+    )
+    allow_non_loopback: bool = param(False, doc="allow a board address outside 127.0.0.0/8 (real hardware only)")
+
+    heartbeat_hz: float = param(100.0, lo=1.0, hi=1000.0, doc="rate of heartbeat / watchdog checks", unit="Hz")
+    latency_window: int = param(2000, lo=10, hi=1000000, doc="samples kept for latency percentiles")
+
+    def check(self) -> None:
+        super().check()
+        check_address("host_address", self.host_address, self.allow_non_loopback)
+        check_address("board_address", self.board_address, self.allow_non_loopback)
         if (self.host_address, self.host_port) == (self.board_address, self.board_port):
             raise ConfigError(
                 "parameters 'host_port' and 'board_port': expected different endpoints for host and board"
             )
-        if self.command_watchdog_s * 1000.0 > 0xFFFF:
-            raise ConfigError("parameter 'command_watchdog_s': expected at most 65.535 s")
 
 
 @dataclass(frozen=True)

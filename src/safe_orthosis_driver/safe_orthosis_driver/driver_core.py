@@ -106,6 +106,10 @@ class DriverCore:
         return changed
 
     # ---- board side ----------------------------------------------------------------
+    def wait(self, timeout: float) -> None:
+        """Block until a datagram is waiting or ``timeout`` s have passed."""
+        self.link.wait(timeout)
+
     def poll(self, clock: Callable[[], float]) -> tuple[list[Sample], bool]:
         """Drain the socket. Returns the new samples and whether a fault was newly latched.
 

@@ -24,7 +24,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
 
-from .config import DriverConfig
+from .config import SafetyConfig
 from .wire_format import FaultFlag, Mode, SensorFrame, seq_diff
 
 __all__ = ["Fault", "SensorVerdict", "CommandVerdict", "SafetyCounters", "Output", "SafetySupervisor"]
@@ -100,7 +100,7 @@ class _Stream:
 class SafetySupervisor:
     """Latched-fault state machine between controller, driver and board."""
 
-    def __init__(self, cfg: DriverConfig) -> None:
+    def __init__(self, cfg: SafetyConfig) -> None:
         self.cfg = cfg
         self.angle_min = math.radians(cfg.angle_min_deg)
         self.angle_max = math.radians(cfg.angle_max_deg)

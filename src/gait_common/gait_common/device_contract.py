@@ -1,0 +1,110 @@
+"""The device contract: what any orthosis driver node owes the controller graph (no rclpy).
+
+One place for the device-facing names, types, QoS, units and required safety behaviour. The
+driver nodes (``safe_orthosis_driver``, ``osl_orthosis_driver``) create their topics from it,
+the conformance kit (``device_check``, ``pi2aan-device-check``) checks a running driver against
+it, and docs/porting.md explains it to a lab bringing its own device. QoS profiles are the ones of
+:mod:`gait_common.messages` (named here by key, built there), so there is one definition of each.
+
+Sign convention and units (REP 103, DESIGN.md "Topics"): SI on every topic, the ankle angle in rad
+with dorsiflexion positive, velocity rad/s, torque N·m positive in the dorsiflexion direction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = [
+    "ANKLE_JOINT",
+    "DeviceTopic",
+    "DEVICE_TOPICS",
+    "DEVICE_SERVICES",
+    "JOINT_STATES",
+    "HEEL_STRIKE",
+    "TOE_OFF",
+    "TORQUE_COMMAND",
+    "DIAGNOSTICS",
+    "STOP",
+    "ENABLE",
+    "SET_TRANSPARENT",
+    "SAFETY_PARAMETERS",
+    "SampleLimits",
+    "SAMPLE_LIMITS",
+]
+
+#: the one joint a driver reports and is commanded on
+ANKLE_JOINT = "ankle"
+
+
+@dataclass(frozen=True)
+class DeviceTopic:
+    """One topic of the device boundary, as a driver must offer it."""
+
+    name: str  #: contract name; a node creates it relative (gait_common.messages.node_topic)
+    type: str  #: ROS interface type
+    qos: str  #: key of the profile in gait_common.messages: "sample", "event" or "default"
+    direction: str  #: "publish" or "subscribe", seen from the driver
+    content: str  #: the fields, units and stamp rule
+
+
+JOINT_STATES = DeviceTopic(
+    "/orthosis/joint_states", "sensor_msgs/msg/JointState", "sample", "publish",
+    "one joint 'ankle': position rad (dorsiflexion +), velocity rad/s, effort = measured torque N·m; "
+    "stamp = the time the sample was taken or received, on the wall clock; every sample (100 Hz default)",
+)
+HEEL_STRIKE = DeviceTopic(
+    "/orthosis/heel_strike", "std_msgs/msg/Header", "event", "publish",
+    "stamp = the time of the heel strike (not of its detection), frame_id 'ankle'; one per stride",
+)
+TOE_OFF = DeviceTopic(
+    "/orthosis/toe_off", "std_msgs/msg/Header", "event", "publish",
+    "stamp = the time of the toe-off, frame_id 'ankle'; optional (no consumer needs it)",
+)
+TORQUE_COMMAND = DeviceTopic(
+    "/orthosis/torque_command", "sensor_msgs/msg/JointState", "sample", "subscribe",
+    "one joint 'ankle': effort = requested torque N·m; position = θ_d the field presents (empty while "
+    "transparent; a driver may ignore it); stamp = the stamp of the joint_states sample it answers",
+)
+DIAGNOSTICS = DeviceTopic(
+    "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "default", "publish",
+    "a status named with the node's fully qualified name, >= 1 Hz and at once on a fault; "
+    "level ERROR while a fault is latched, its message naming the fault",
+)
+
+DEVICE_TOPICS: tuple[DeviceTopic, ...] = (JOINT_STATES, HEEL_STRIKE, TOE_OFF, TORQUE_COMMAND, DIAGNOSTICS)
+
+STOP = "/orthosis/stop"  #: std_srvs/Trigger: torque off and a latched fault
+ENABLE = "/orthosis/enable"  #: std_srvs/Trigger: clear latched faults whose cause is gone
+SET_TRANSPARENT = "/orthosis/set_transparent"  #: std_srvs/SetBool: exactly zero torque (true) or assist
+DEVICE_SERVICES: dict[str, str] = {
+    STOP: "std_srvs/srv/Trigger", ENABLE: "std_srvs/srv/Trigger", SET_TRANSPARENT: "std_srvs/srv/SetBool",
+}
+
+#: the parameters every driver declares (read by the kit from the running node), with what they bound
+SAFETY_PARAMETERS: dict[str, str] = {
+    "torque_limit_nm": "|torque| the device is ever given, whatever the controller sends [N·m]",
+    "torque_slew_nm_s": "largest rate of change of the given torque on the way up [N·m/s]",
+    "command_deadline_s": "a command whose stamp is older than this is answered with zero torque [s]",
+    "command_watchdog_s": "no valid command for this long: zero torque [s]",
+    "angle_min_deg": "range of motion, plantarflexion end: outside it, torque off and a latched fault [deg]",
+    "angle_max_deg": "range of motion, dorsiflexion end [deg]",
+}
+
+
+@dataclass(frozen=True)
+class SampleLimits:
+    """The figures a driver must meet on /orthosis/joint_states (the kit's defaults)."""
+
+    rate_hz: float = 100.0  #: the phase estimator integrates with 1/rate (config/gait_phase.yaml)
+    rate_tolerance: float = 0.10  #: measured mean rate within ±10 % of rate_hz
+    jitter_p99_s: float = 0.010  #: p99 of |interval − 1/rate| (one period at 100 Hz)
+    max_stamp_age_s: float = 0.020  #: p99 of receipt − stamp: the commands answering it must beat the deadline
+    stride_min_s: float = 0.4  #: heel strikes of walking: interval bounds
+    stride_max_s: float = 3.0
+    latency_s: float = 0.060  #: command sent → half the step seen in effort
+    torque_tolerance_nm: float = 0.25  #: measured effort over the limit this much is sensor noise
+    slew_tolerance: float = 0.25  #: measured rate of change over the declared slew limit (fraction)
+    watchdog_margin_s: float = 0.100  #: zero torque within command_watchdog_s + this after commands stop
+
+
+SAMPLE_LIMITS = SampleLimits()
