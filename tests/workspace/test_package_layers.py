@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 #: docs/DESIGN.md, "Packages": lower layers never import higher ones, nor siblings in a layer.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("gait_common",),
-    ("gait_phase", "pi2aan_controller", "orthosis_sim"),
+    ("gait_phase", "pi2aan_controller", "orthosis_sim", "device_check"),
     ("safe_orthosis_driver", "training_session", "session_bag"),
     ("session_analysis",),
     ("insilico_study",),

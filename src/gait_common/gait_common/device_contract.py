@@ -102,7 +102,10 @@ class SampleLimits:
     stride_min_s: float = 0.4  #: heel strikes of walking: interval bounds
     stride_max_s: float = 3.0
     latency_s: float = 0.060  #: command sent → half the step seen in effort
-    torque_tolerance_nm: float = 0.25  #: measured effort over the limit this much is sensor noise
+    torque_tolerance_nm: float = 0.25  #: |effort| this small counts as zero torque (sensor noise)
+    #: measured torque (a load cell's) may overshoot the clamped set-point in a transient: 7.8 % measured on
+    #: the SAFE board emulator under the kit's ±10×limit square wave; an unclamped driver shows the device's own limit
+    torque_overshoot: float = 0.20
     slew_tolerance: float = 0.25  #: measured rate of change over the declared slew limit (fraction)
     watchdog_margin_s: float = 0.100  #: zero torque within command_watchdog_s + this after commands stop
 
