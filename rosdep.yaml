@@ -31,3 +31,10 @@ python3-dask-jobqueue-pip:
   ubuntu:
     pip:
       packages: [dask-jobqueue]
+python3-opensourceleg-pip:
+  debian:
+    pip:
+      packages: [opensourceleg]
+  ubuntu:
+    pip:
+      packages: [opensourceleg]

@@ -66,6 +66,10 @@ if "$venv/bin/python" -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 
     cons=()
 fi
 step "installing requirements.txt" "${pip[@]}" install -r "$root/requirements.txt" "${cons[@]}"
+# opensourceleg (osl_orthosis_driver's actuator API) declares numpy<2, which the pinned numpy 2 cannot
+# meet, and pandas, which none of its actuator or sensor modules import: installed without its
+# dependencies at the version constraints.txt pins (tests/osl_orthosis_driver import and run it on numpy 2).
+step "installing opensourceleg (no deps)" "${pip[@]}" install --no-deps "${cons[@]}" opensourceleg
 editables=()
 for pkg in "$root"/src/*/; do
     [ -f "$pkg/setup.py" ] && editables+=(-e "$pkg")

@@ -22,7 +22,7 @@ ROSDEP = {
     "numpy": "python3-numpy", "scipy": "python3-scipy", "matplotlib": "python3-matplotlib",
     "yaml": "python3-yaml", "zstandard": "python3-zstandard", "mcap": "python3-mcap-pip",
     "rosbags": "python3-rosbags-pip", "distributed": "python3-distributed-pip",
-    "dask_jobqueue": "python3-dask-jobqueue-pip",
+    "dask_jobqueue": "python3-dask-jobqueue-pip", "opensourceleg": "python3-opensourceleg-pip",
 }
 ROS = {"rclpy", "std_msgs", "sensor_msgs", "diagnostic_msgs", "std_srvs", "rosgraph_msgs", "builtin_interfaces",
        "rcl_interfaces"}

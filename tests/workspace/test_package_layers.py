@@ -20,7 +20,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("gait_common",),
     ("gait_phase", "pi2aan_controller", "orthosis_sim", "device_check"),
     ("safe_orthosis_driver", "training_session", "session_bag"),
-    ("session_analysis",),
+    ("session_analysis", "osl_orthosis_driver"),
     ("insilico_study",),
 )
 LAYER = {pkg: i for i, layer in enumerate(LAYERS) for pkg in layer}

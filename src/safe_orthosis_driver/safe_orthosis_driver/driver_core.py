@@ -192,22 +192,15 @@ class DriverCore:
         new = self._q_new
         self.link_quality = new / (new + lost) if new + lost else math.nan
         self._q_new, self._q_lost = 0, c.frames_lost
-        state = s.state()
-        if s.latched:
-            level, message = ERROR, "fault latched: " + "; ".join(f"{f.value} ({why})" for f, why in s.latched.items())
-        elif state == "waiting":
-            level, message = WARN, "no sensor frame from the board yet"
-        elif not math.isnan(self.link_quality) and self.link_quality < 0.95:
+        level, message, common = s.report()
+        if level == OK and not math.isnan(self.link_quality) and self.link_quality < 0.95:
             level, message = WARN, f"link quality {self.link_quality:.1%}"
-        else:
-            level, message = OK, state
+        elif level == WARN and common["state"] == "waiting":
+            message = "no sensor frame from the board yet"
         malformed = self.link.malformed
         values: dict[str, object] = {
-            "state": state,
-            "faults": ",".join(f.value for f in s.latched) or "none",
-            "transparent": s.transparent,
+            **common,
             "link_quality": f"{self.link_quality:.4f}",
-            "frames_new": c.frames_new,
             "frames_lost": c.frames_lost,
             "frames_duplicate": c.frames_duplicate,
             "frames_late": c.frames_late,
@@ -218,15 +211,9 @@ class DriverCore:
             "board_restarts": c.board_restarts,
             "board_mode": self.board_mode.name if self.board_mode is not None else "unknown",
             "board_faults": repr(FaultFlag(self.board_faults)) if self.board_faults else "none",
-            "commands_accepted": c.commands_accepted,
-            "commands_stale": c.commands_stale,
-            "commands_rejected": c.commands_rejected,
-            "commands_clamped": c.commands_clamped,
-            "watchdog_trips": c.watchdog_trips,
             "commands_sent": self.commands_sent,
             "heartbeats_sent": self.heartbeats_sent,
             "max_abs_sent_torque_nm": f"{self.max_abs_sent:.4f}",
-            "torque_limit_nm": self.cfg.torque_limit_nm,
             "rtt_p50_ms": f"{percentile(self.rtt_s, 50) * 1e3:.3f}",
             "rtt_p99_ms": f"{percentile(self.rtt_s, 99) * 1e3:.3f}",
             "command_age_p50_ms": f"{percentile(self.command_age_s, 50) * 1e3:.3f}",

@@ -277,6 +277,31 @@ class SafetySupervisor:
         self._last_sent_mode = out.mode
         return out
 
+    # ---- diagnostics -----------------------------------------------------------------
+    def report(self) -> tuple[int, str, dict[str, object]]:
+        """(level, message, key/values) of the rules, for a driver's /diagnostics (0 OK, 1 WARN, 2 ERROR)."""
+        c = self.counters
+        state = self.state()
+        if self.latched:
+            level, message = 2, "fault latched: " + "; ".join(f"{f.value} ({why})" for f, why in self.latched.items())
+        elif state == "waiting":
+            level, message = 1, "no sensor frame from the device yet"
+        else:
+            level, message = 0, state
+        values: dict[str, object] = {
+            "state": state,
+            "faults": ",".join(f.value for f in self.latched) or "none",
+            "transparent": self.transparent,
+            "frames_new": c.frames_new,
+            "commands_accepted": c.commands_accepted,
+            "commands_stale": c.commands_stale,
+            "commands_rejected": c.commands_rejected,
+            "commands_clamped": c.commands_clamped,
+            "watchdog_trips": c.watchdog_trips,
+            "torque_limit_nm": self.cfg.torque_limit_nm,
+        }
+        return level, message, values
+
     # ---- operator ------------------------------------------------------------------
     def stop(self, now: float) -> None:
         """/orthosis/stop: torque off and latched."""

@@ -1,0 +1,1 @@
+../../../config/osl_driver.yaml
