@@ -7,8 +7,8 @@ osl_driver:
     actuator_factory: "osl_orthosis_driver.sim_device:make_actuator"
     loadcell_factory: "osl_orthosis_driver.sim_device:make_loadcell"
     actuator_port: "/dev/ttyACM0"
-    sample_rate_hz: 200.0          # actuator loop: update, read, command
-    publish_every: 2               # /orthosis/joint_states at 100 Hz, the paper's high-level loop (gait_phase.yaml)
+    sample_rate_hz: 100.0          # actuator loop: update, read, command (a Python loop on a shared machine keeps 100 Hz)
+    publish_every: 1               # every sample on /orthosis/joint_states: 100 Hz, the paper's high-level loop
     gear_ratio: 41.5               # motor turns per ankle turn (the OSL ankle: 9 × 83/18)
     joint_sign: 1                  # +1: actuator positive = dorsiflexion
     zero_offset_deg: 0.0           # actuator output angle at the ankle's neutral

@@ -16,6 +16,7 @@ import math
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 from gait_common import device_contract as dc
@@ -194,13 +195,23 @@ def _hostile(kit: Kit, limit: float, slew_nm_s: float, seconds: float) -> list[c
     big = HOSTILE_FACTOR * limit
 
     def hostile(t: float, t0: float = time.time()) -> float:
-        k = int((t - t0) / 0.05)
+        k = int((t - t0) / 0.04)  # 12.5 Hz: the limit is reached each half-period, the ankle barely moves
         return 1e9 if (t - t0) > 0.8 * seconds else (big if k % 2 == 0 else -big)
 
     t0, t1 = kit.run_for(seconds, hostile)
     got = kit.between(t0, t1 + 0.05)
-    return [cf.torque_limit(got, limit, 1e9, kit.limits),
-            cf.slew(got, slew_nm_s, 1.0 / kit.limits.rate_hz, kit.limits)]
+    clauses = [cf.torque_limit(got, limit, 1e9, kit.limits),
+               cf.slew(got, slew_nm_s, 1.0 / kit.limits.rate_hz, kit.limits)]
+    # Pushed about, the ankle may have left the range of motion and latched a fault (right): clear it,
+    # its cause gone, so that the watchdog and NaN clauses start from an enabled driver; say so.
+    for _ in range(15):  # the ankle may still be outside the range for a moment: enable refuses until it is back
+        ok, msg = kit.trigger(dc.ENABLE, 5.0)
+        if ok or msg.startswith("no service"):
+            break
+        kit.run_for(0.2, lambda t: 0.0)
+    if "nothing latched" not in msg:
+        clauses[0] = replace(clauses[0], figure=f"{clauses[0].figure}; then /orthosis/enable: {msg}")
+    return clauses
 
 
 def _silence(kit: Kit, a: float, p: dict[str, float], hold: float, bad: bool) -> cf.Clause:
@@ -215,7 +226,11 @@ def _silence(kit: Kit, a: float, p: dict[str, float], hold: float, bad: bool) ->
     if math.isnan(wd):
         return cf.Clause(name, False, "not measured", "command_watchdog_s",
                          "the driver declares no parameter 'command_watchdog_s'")
-    return cf.settles_to_zero(name, t_last, kit.between(t_last, t1), wd, a, p["torque_limit_nm"], kit.limits, what)
+    held = kit.between(t_last - 0.1, t_last)
+    c = cf.settles_to_zero(name, t_last, kit.between(t_last, t1), wd, a, p["torque_limit_nm"], kit.limits, what,
+                           held)
+    said = [m for rx, _, m in kit.diag if rx <= t1]
+    return c if c.passed or not said else replace(c, reason=f"{c.reason} (its /diagnostics: {said[-1]})")
 
 
 def _fault_report(kit: Kit, a: float, p: dict[str, float], timeout: float) -> cf.Clause:
@@ -278,11 +293,18 @@ def parse_args(argv: list[str]):
                     help="how long to wait for the driver's topics and services (default %(default)s)")
     ap.add_argument("--no-fault-report", action="store_true",
                     help="skip the /orthosis/stop + /orthosis/enable clause (it latches a stop on the device)")
+    lim = dc.SAMPLE_LIMITS
+    ap.add_argument("--jitter-ms", type=float, default=lim.jitter_p99_s * 1e3, metavar="MS",
+                    help="p99 sample-interval jitter allowed (default %(default)s ms)")
+    ap.add_argument("--stamp-age-ms", type=float, default=lim.max_stamp_age_s * 1e3, metavar="MS",
+                    help="p99 of receipt − stamp allowed (default %(default)s ms: the SAFE driver's command deadline)")
+    ap.add_argument("--latency-ms", type=float, default=lim.latency_s * 1e3, metavar="MS",
+                    help="command-to-effect latency allowed (default %(default)s ms)")
     ap.add_argument("--json", type=Path, metavar="FILE", help="also write the clauses as JSON to FILE")
     args = ap.parse_args(argv)
-    for name in ("rate", "listen", "timeout"):
+    for name in ("rate", "listen", "timeout", "jitter_ms", "stamp_age_ms", "latency_ms"):
         if not getattr(args, name) > 0:
-            ap.error(f"--{name} must be > 0, not {getattr(args, name)}")
+            ap.error(f"--{name.replace('_', '-')} must be > 0, not {getattr(args, name)}")
     try:
         split_name(args.driver_node)
     except ValueError as exc:
@@ -295,6 +317,8 @@ def main(argv: list[str] | None = None) -> int:
 
     def body() -> int:
         kit = Kit(args.driver_node, args.rate, ros_args)
+        kit.limits = dc.SampleLimits(rate_hz=args.rate, jitter_p99_s=args.jitter_ms * 1e-3,
+                                     max_stamp_age_s=args.stamp_age_ms * 1e-3, latency_s=args.latency_ms * 1e-3)
         try:
             clauses = run_check(kit, args.listen, args.timeout, not args.no_fault_report)
         finally:

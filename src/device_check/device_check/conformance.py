@@ -175,11 +175,17 @@ def slew(samples: Sequence[Sample], slew_nm_s: float, period_s: float, lim: Samp
 
 
 def settles_to_zero(name: str, t0: float, samples: Sequence[Sample], watchdog_s: float, held_nm: float,
-                    limit_nm: float, lim: SampleLimits, what: str) -> Clause:
+                    limit_nm: float, lim: SampleLimits, what: str, held: Sequence[Sample] = ()) -> Clause:
     """From ``t0`` (the last valid command, or the first bad one) |effort| must fall to ~0 and stay there
-    within ``watchdog_s`` + margin, never exceed the limit, and stay finite."""
+    within ``watchdog_s`` + margin, never exceed the limit, and stay finite. ``held``: the samples just
+    before ``t0``, which must show the held torque (else a zero proves nothing: stale commands, say)."""
     deadline = watchdog_s + lim.watchdog_margin_s
     limit = f"|effort| <= {max(0.2 * abs(held_nm), lim.torque_tolerance_nm):.2f} N·m within {deadline * 1e3:.0f} ms"
+    if held:
+        m = float(np.median([s.effort for s in held]))
+        if abs(m - held_nm) > 0.5 * abs(held_nm):
+            return Clause(name, False, f"held torque showed {m:+.2f} N·m", limit,
+                          f"the held {held_nm:+.2f} N·m never showed in effort ({m:+.2f} N·m) before {what}")
     after = [s for s in samples if s.rx >= t0]
     if not after:
         return _none(name, limit, f"no samples after {what}")

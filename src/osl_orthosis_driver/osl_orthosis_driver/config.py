@@ -18,10 +18,10 @@ class OslDriverConfig(SafetyConfig):
     node_name = "osl_driver"
 
     sample_rate_hz: float = param(
-        200.0, lo=10.0, hi=1000.0, doc="the actuator loop: update(), read, command, once per period", unit="Hz"
+        100.0, lo=10.0, hi=1000.0, doc="the actuator loop: update(), read, command, once per period", unit="Hz"
     )
     publish_every: int = param(
-        2, lo=1, hi=100, doc="publish every n-th actuator sample on /orthosis/joint_states (2: 100 Hz from 200 Hz)"
+        1, lo=1, hi=100, doc="publish every n-th actuator sample on /orthosis/joint_states (1: 100 Hz from 100 Hz)"
     )
     actuator_factory: str = param(
         "osl_orthosis_driver.sim_device:make_actuator",
