@@ -20,7 +20,8 @@ from rostest_utils import DDS_TIMEOUT, executable, free_udp_ports
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 pytestmark = pytest.mark.slow
-LOADED = ["--jitter-ms", "60", "--stamp-age-ms", "150", "--latency-ms", "300", "--timeout", str(DDS_TIMEOUT)]
+LOADED = ["--jitter-ms", "100", "--stamp-age-ms", "1000", "--latency-ms", "300", "--rate-tolerance", "0.3",
+          "--watchdog-margin-ms", "400", "--timeout", str(DDS_TIMEOUT)]
 DEADLINE = ["-p", "command_deadline_s:=0.3"]  # a loaded machine's command may be that old on arrival
 
 

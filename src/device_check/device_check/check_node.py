@@ -133,7 +133,8 @@ class Kit:
         return t0, time.time()
 
     def between(self, t0: float, t1: float) -> list[cf.Sample]:
-        return [s for s in self.samples if t0 <= s.rx < t1]
+        """The samples the driver stamped in [t0, t1) (wall clock of this host)."""
+        return [s for s in self.samples if t0 <= s.stamp < t1]
 
     def parameters(self, names: list[str], timeout: float) -> dict[str, float]:
         from rcl_interfaces.srv import GetParameters
@@ -300,9 +301,14 @@ def parse_args(argv: list[str]):
                     help="p99 of receipt − stamp allowed (default %(default)s ms: the SAFE driver's command deadline)")
     ap.add_argument("--latency-ms", type=float, default=lim.latency_s * 1e3, metavar="MS",
                     help="command-to-effect latency allowed (default %(default)s ms)")
+    ap.add_argument("--rate-tolerance", type=float, default=lim.rate_tolerance, metavar="FRACTION",
+                    help="measured rate within this fraction of --rate (default %(default)s)")
+    ap.add_argument("--watchdog-margin-ms", type=float, default=lim.watchdog_margin_s * 1e3, metavar="MS",
+                    help="zero torque within command_watchdog_s + this after commands stop (default %(default)s ms)")
     ap.add_argument("--json", type=Path, metavar="FILE", help="also write the clauses as JSON to FILE")
     args = ap.parse_args(argv)
-    for name in ("rate", "listen", "timeout", "jitter_ms", "stamp_age_ms", "latency_ms"):
+    for name in ("rate", "listen", "timeout", "jitter_ms", "stamp_age_ms", "latency_ms", "rate_tolerance",
+                 "watchdog_margin_ms"):
         if not getattr(args, name) > 0:
             ap.error(f"--{name.replace('_', '-')} must be > 0, not {getattr(args, name)}")
     try:
@@ -318,7 +324,9 @@ def main(argv: list[str] | None = None) -> int:
     def body() -> int:
         kit = Kit(args.driver_node, args.rate, ros_args)
         kit.limits = dc.SampleLimits(rate_hz=args.rate, jitter_p99_s=args.jitter_ms * 1e-3,
-                                     max_stamp_age_s=args.stamp_age_ms * 1e-3, latency_s=args.latency_ms * 1e-3)
+                                     max_stamp_age_s=args.stamp_age_ms * 1e-3, latency_s=args.latency_ms * 1e-3,
+                                     rate_tolerance=args.rate_tolerance,
+                                     watchdog_margin_s=args.watchdog_margin_ms * 1e-3)
         try:
             clauses = run_check(kit, args.listen, args.timeout, not args.no_fault_report)
         finally:

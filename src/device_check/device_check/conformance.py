@@ -115,16 +115,19 @@ def heel_strikes(events: Sequence[tuple[float, float]], samples: Sequence[Sample
 
 
 def _step_latency(t_send: float, before: float, after: float, samples: Sequence[Sample], window: float) -> float:
-    """Receipt time of the first sample past half the step, minus the send time; nan if none in the window."""
+    """Stamp of the first sample past half the step, minus the send time; nan if none in the window.
+
+    Effects are dated by the driver's stamps (when it took the sample), not by the kit's receipt, so a
+    kit that is itself late to read does not add its own delay to the driver's figure."""
     half = 0.5 * (before + after)
     up = after > before
     for s in samples:
-        if s.rx < t_send:
+        if s.stamp < t_send:
             continue
-        if s.rx > t_send + window:
+        if s.stamp > t_send + window:
             break
         if (s.effort >= half) if up else (s.effort <= half):
-            return s.rx - t_send
+            return s.stamp - t_send
     return math.nan
 
 
@@ -186,7 +189,7 @@ def settles_to_zero(name: str, t0: float, samples: Sequence[Sample], watchdog_s:
         if abs(m - held_nm) > 0.5 * abs(held_nm):
             return Clause(name, False, f"held torque showed {m:+.2f} N·m", limit,
                           f"the held {held_nm:+.2f} N·m never showed in effort ({m:+.2f} N·m) before {what}")
-    after = [s for s in samples if s.rx >= t0]
+    after = [s for s in samples if s.stamp >= t0]
     if not after:
         return _none(name, limit, f"no samples after {what}")
     e = np.array([s.effort for s in after])
@@ -198,13 +201,13 @@ def settles_to_zero(name: str, t0: float, samples: Sequence[Sample], watchdog_s:
     small = np.abs(e) <= max(0.2 * abs(held_nm), lim.torque_tolerance_nm)
     if small[-1]:
         last_big = np.flatnonzero(~small)
-        t_zero = after[int(last_big[-1]) + 1].rx if last_big.size else after[0].rx
+        t_zero = after[int(last_big[-1]) + 1].stamp if last_big.size else after[0].stamp
         took = t_zero - t0
     else:
         took = math.inf
     if not math.isfinite(took):
         return Clause(name, False, f"still {e[-1]:+.2f} N·m at the end", limit,
-                      f"torque still {e[-1]:+.2f} N·m {after[-1].rx - t0:.2f} s after {what}")
+                      f"torque still {e[-1]:+.2f} N·m {after[-1].stamp - t0:.2f} s after {what}")
     return _clause(name, took <= deadline, f"zero after {took * 1e3:.1f} ms", limit,
                    f"torque reached zero {took * 1e3:.0f} ms after {what}; expected within {deadline * 1e3:.0f} ms")
 
