@@ -2,7 +2,7 @@
 # One simulated PI2-AAN training session on the default configuration,
 # every node its own process, recorded to an MCAP bag and analysed.
 #
-#   ./run_session.sh [--profile short|paper] [--seed N] [--plant sim|driver]
+#   ./run_session.sh [--profile short|paper] [--seed N] [--plant sim|driver|osl]
 #                    [--mode lockstep|realtime] [--out DIR] [--config DIR]
 #                    [--rt-priority N]   (SCHED_FIFO N for the control path; 0 = off)
 #
@@ -20,7 +20,7 @@ while [ $# -gt 0 ]; do
     case "$1" in
         --profile) need "$1" "${2-}" "short or paper"; profile="$2"; shift 2 ;;
         --seed) need "$1" "${2-}" "an integer in 0..2147483647"; seed="$2"; shift 2 ;;
-        --plant) need "$1" "${2-}" "sim or driver"; plant="$2"; shift 2 ;;
+        --plant) need "$1" "${2-}" "sim, driver or osl"; plant="$2"; shift 2 ;;
         --mode) need "$1" "${2-}" "lockstep or realtime"; mode="$2"; shift 2 ;;
         --rt-priority) need "$1" "${2-}" "0 (off) or a SCHED_FIFO priority 1..98"; rt="$2"; shift 2 ;;
         --out) need "$1" "${2-}" "the bag directory of a new session"; out="$2"; out_given=1; shift 2 ;;
@@ -31,7 +31,7 @@ while [ $# -gt 0 ]; do
     esac
 done
 case "$profile" in short|paper) ;; *) echo "run_session: --profile must be short or paper, not '$profile'" >&2; exit 2 ;; esac
-case "$plant" in sim|driver) ;; *) echo "run_session: --plant must be sim or driver, not '$plant'" >&2; exit 2 ;; esac
+case "$plant" in sim|driver|osl) ;; *) echo "run_session: --plant must be sim, driver or osl, not '$plant'" >&2; exit 2 ;; esac
 case "$mode" in lockstep|realtime) ;; *) echo "run_session: --mode must be lockstep or realtime, not '$mode'" >&2; exit 2 ;; esac
 { [[ "$rt" =~ ^[0-9]{1,3}$ ]] && [ $((10#$rt)) -le 98 ]; } || { echo "run_session: --rt-priority must be 0 (off) or a SCHED_FIFO priority 1..98, not '$rt'" >&2; exit 2; }
 rt=$((10#$rt))  # "007" -> 7, as the nodes read it
@@ -39,9 +39,9 @@ rt=$((10#$rt))  # "007" -> 7, as the nodes read it
 { [[ "$seed" =~ ^[0-9]+$ ]] && [ ${#seed} -le 10 ] && [ $((10#$seed)) -le 2147483647 ]; } || {
     echo "run_session: --seed must be a non-negative integer up to 2147483647, not '$seed'" >&2; exit 2; }
 seed=$((10#$seed))  # "007" -> 7: the bag's name and the nodes agree
-if [ "$plant" = driver ] && [ "$mode" = lockstep ]; then
-    # A board (or its emulator) runs on the wall clock: there is no lock-step with hardware.
-    echo "run_session: --plant driver runs in real time; using --mode realtime"
+if [ "$plant" != sim ] && [ "$mode" = lockstep ]; then
+    # A board, an actuator (or their stand-ins) run on the wall clock: there is no lock-step with hardware.
+    echo "run_session: --plant $plant runs in real time; using --mode realtime"
     mode=realtime
 fi
 
@@ -100,16 +100,20 @@ orthosis_driver:
   ros__parameters: {use_sim_time: false}
 board_emulator:
   ros__parameters: {seed: $seed, follow_plan: true}
+osl_driver:                  # --plant osl: the simulated actuator's person follows the plan
+  ros__parameters: {use_sim_time: false, seed: $seed, follow_plan: true}
 YAML
 
 # Preflight: every parameter file of every node (and the overlay) read and checked before any
 # process starts (gait_common.params): missing, malformed, wrong shape, unknown or misspelt keys,
 # values out of range, and the controller's tau_max against the plant's torque limit.
 check=() others=()
-for n in orthosis_sim orthosis_driver board_emulator; do others+=(--other-node "$n"); done
+for n in orthosis_sim orthosis_driver board_emulator osl_driver; do others+=(--other-node "$n"); done
 preflight() { check+=(--node "$1" "$2" "$3,$overlay"); }
 if [ "$plant" = sim ]; then
     preflight orthosis_sim orthosis_sim.sim_node "$cfg/orthosis_sim.yaml"
+elif [ "$plant" = osl ]; then
+    preflight osl_driver osl_orthosis_driver.osl_node "$cfg/osl_driver.yaml"
 else
     preflight board_emulator safe_orthosis_driver.emulator_main "$cfg/driver.yaml"
     preflight orthosis_driver safe_orthosis_driver.driver_node "$cfg/driver.yaml"
@@ -121,7 +125,8 @@ preflight session_recorder session_bag.recorder_node "$cfg/session.yaml"
 preflight session_manager training_session.session_manager_node "$cfg/session.yaml"
 if ! "$venv_bin/python" -m gait_common.params --prog run_session "${check[@]}" "${others[@]}" \
         --at-most impedance_controller.tau_max_nm orthosis_sim.torque_limit_nm \
-        --at-most impedance_controller.tau_max_nm orthosis_driver.torque_limit_nm; then
+        --at-most impedance_controller.tau_max_nm orthosis_driver.torque_limit_nm \
+        --at-most impedance_controller.tau_max_nm osl_driver.torque_limit_nm; then
     rm -rf "$logs"  # made above, for this session only: nothing was started
     exit 2
 fi
@@ -164,7 +169,7 @@ stop_group() {  # stop_group NAME...: SIGINT to those nodes at once, wait up to 
 }
 stop_all() {
     local i
-    stop_group orthosis_sim_node board_emulator orthosis_driver phase_estimator impedance_controller pi2aan_learner \
+    stop_group orthosis_sim_node board_emulator orthosis_driver osl_driver phase_estimator impedance_controller pi2aan_learner \
         session_manager
     stop_group session_recorder  # it drains its queue first
     for i in "${!pids[@]}"; do kill -KILL "${pids[$i]}" 2>/dev/null || true; done
@@ -182,6 +187,8 @@ trap 'interrupted SIGTERM 143' TERM
 [ -f "/proc/$$/fd/1" ] && exec >>"/proc/$$/fd/1"
 if [ "$plant" = sim ]; then
     start_node orthosis_sim orthosis_sim_node "$cfg/orthosis_sim.yaml" rt
+elif [ "$plant" = osl ]; then
+    start_node osl_orthosis_driver osl_driver "$cfg/osl_driver.yaml" rt
 else
     start_node safe_orthosis_driver board_emulator "$cfg/driver.yaml" rt
     start_node safe_orthosis_driver orthosis_driver "$cfg/driver.yaml" rt

@@ -15,14 +15,16 @@ import sys
 from pathlib import Path
 
 import pytest
-from rostest_utils import DDS_TIMEOUT, executable, free_udp_ports
+import yaml
+from rostest_utils import DDS_TIMEOUT, executable, free_udp_ports, params_overlay
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 pytestmark = pytest.mark.slow
 LOADED = ["--jitter-ms", "100", "--stamp-age-ms", "1000", "--latency-ms", "300", "--rate-tolerance", "0.3",
           "--watchdog-margin-ms", "400", "--timeout", str(DDS_TIMEOUT)]
-DEADLINE = ["-p", "command_deadline_s:=0.3"]  # a loaded machine's command may be that old on arrival
+#: a loaded machine's command may be that old on arrival; the deadline rule has its own tests (safe_orthosis_driver)
+LOOSE_DEADLINE = {"command_deadline_s": 0.3}
 
 
 def kit(node: str, tmp_path: Path, *extra: str) -> tuple[subprocess.CompletedProcess, dict]:
@@ -59,7 +61,9 @@ def test_safe_driver_with_its_board_emulator_conforms(procs, tmp_path):
     ports = ["-p", f"host_port:={host}", "-p", f"board_port:={board}"]
     procs.start("board_emulator", "--params-file", str(CONFIG / "driver.yaml"), "--host-port", str(host),
                 "--board-port", str(board), "--control-port", "0", "--follow-plan", "false")
-    procs.start("orthosis_driver", "--ros-args", "--params-file", str(CONFIG / "driver.yaml"), *ports, *DEADLINE)
+    overlay = params_overlay(tmp_path / "ov.yaml", {"orthosis_driver": LOOSE_DEADLINE})
+    procs.start("orthosis_driver", "--ros-args", "--params-file", str(CONFIG / "driver.yaml"), *ports,
+                "--params-file", str(overlay))
     r, report = kit("orthosis_driver", tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert all(verdicts(report).values()) and len(report["clauses"]) == 11
@@ -67,9 +71,12 @@ def test_safe_driver_with_its_board_emulator_conforms(procs, tmp_path):
 
 
 def test_opensourceleg_driver_on_its_simulated_actuator_conforms(procs, tmp_path):
-    # under a namespace, as a second orthosis would run: the kit follows the node's namespace
-    procs.start("osl_driver", "--ros-args", "--params-file", str(CONFIG / "osl_driver.yaml"), *DEADLINE,
-                "-r", "__ns:=/left")
+    # under a namespace, as a second orthosis would run: the kit follows the node's namespace. A namespaced
+    # node reads only sections keyed by its full name (DESIGN.md, Namespaces): config/osl_driver.yaml's, re-keyed
+    own = yaml.safe_load((CONFIG / "osl_driver.yaml").read_text())["osl_driver"]["ros__parameters"]
+    own |= {"sim_params_file": str(CONFIG / "orthosis_sim.yaml"), **LOOSE_DEADLINE}
+    overlay = params_overlay(tmp_path / "left.yaml", {"/left/osl_driver": own})
+    procs.start("osl_driver", "--ros-args", "--params-file", str(overlay), "-r", "__ns:=/left")
     r, report = kit("/left/osl_driver", tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert all(verdicts(report).values()), r.stdout
