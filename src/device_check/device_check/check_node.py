@@ -143,13 +143,14 @@ class Kit:
         if not self.spin_until(cli.service_is_ready, timeout):
             raise Failed(f"{self.driver}: no parameter service within {timeout:g} s; is the driver node running "
                          "under that name?")
-        fut = cli.call_async(GetParameters.Request(names=names))
-        if not self.spin_until(fut.done, timeout) or fut.result() is None:
-            raise Failed(f"{self.driver}: get_parameters did not answer within {timeout:g} s")
         out: dict[str, float] = {}
-        for n, v in zip(names, fut.result().values):
-            if v.type in (2, 3):  # integer, double
-                out[n] = float(v.integer_value if v.type == 2 else v.double_value)
+        for n in names:  # one by one: rclpy answers a request naming an undeclared parameter with no values
+            fut = cli.call_async(GetParameters.Request(names=[n]))
+            if not self.spin_until(fut.done, timeout) or fut.result() is None:
+                raise Failed(f"{self.driver}: get_parameters did not answer within {timeout:g} s")
+            for v in fut.result().values:
+                if v.type in (2, 3):  # integer, double
+                    out[n] = float(v.integer_value if v.type == 2 else v.double_value)
         return out
 
     def trigger(self, service: str, timeout: float) -> tuple[bool, str]:
@@ -205,7 +206,8 @@ def _hostile(kit: Kit, limit: float, slew_nm_s: float, seconds: float) -> list[c
                cf.slew(got, slew_nm_s, 1.0 / kit.limits.rate_hz, kit.limits)]
     # Pushed about, the ankle may have left the range of motion and latched a fault (right): clear it,
     # its cause gone, so that the watchdog and NaN clauses start from an enabled driver; say so.
-    for _ in range(15):  # the ankle may still be outside the range for a moment: enable refuses until it is back
+    kit.run_for(0.5, lambda t: 0.0)  # let the ankle settle after the push
+    for _ in range(15):  # it may still be outside the range for a moment: enable refuses until it is back
         ok, msg = kit.trigger(dc.ENABLE, 5.0)
         if ok or msg.startswith("no service"):
             break
