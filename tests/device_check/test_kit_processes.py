@@ -99,4 +99,4 @@ def test_a_broken_driver_is_caught_with_a_one_line_reason(tmp_path, flaw, clause
     failed = {c["name"]: c["reason"] for c in report["clauses"] if not c["passed"]}
     assert clause in failed, r.stdout
     assert reason in failed[clause] and "\n" not in failed[clause]
-    assert f"FAIL  {clause}" in r.stdout and f"failed: {clause}" in r.stdout.splitlines()[-1]
+    assert f"FAIL  {clause}" in r.stdout and clause in r.stdout.splitlines()[-1].split("failed: ")[1].split(", ")
