@@ -25,6 +25,7 @@ NODES = {
     "impedance_controller": ("pi2aan_controller.impedance_node", "ImpedanceControllerNode", "pi2aan.yaml"),
     "pi2aan_learner": ("pi2aan_controller.learner_node", "LearnerNode", "pi2aan.yaml"),
     "orthosis_driver": ("safe_orthosis_driver.driver_node", "OrthosisDriver", "driver.yaml"),
+    "osl_driver": ("osl_orthosis_driver.osl_node", "OslDriver", "osl_driver.yaml"),
     "session_recorder": ("session_bag.recorder_node", "SessionRecorder", "session.yaml"),
     "session_manager": ("training_session.session_manager_node", "SessionManagerNode", "session.yaml"),
 }
@@ -79,7 +80,7 @@ def test_did_you_mean():
 
 def session_nodes(cfg: Path, overlay: str | None = None, plant: str = "sim") -> list:
     names = ["phase_estimator", "impedance_controller", "pi2aan_learner", "session_recorder", "session_manager"]
-    names.insert(0, "orthosis_sim" if plant == "sim" else "orthosis_driver")
+    names.insert(0, {"sim": "orthosis_sim", "osl": "osl_driver"}.get(plant, "orthosis_driver"))
     return [(schema(n), [str(cfg / NODES[n][2])] + ([overlay] if overlay else [])) for n in names]
 
 
@@ -88,6 +89,13 @@ def test_the_shipped_config_passes(tmp_path):
     assert merged["impedance_controller"]["tau_max_nm"] == 5.0
     assert merged["impedance_controller"]["P"] == 10  # from /**
     assert merged["session_manager"]["short.bsln_s"] == 60.0
+
+
+def test_the_shipped_osl_config_passes():
+    """./run_session.sh --plant osl's preflight: the opensourceleg driver's file, its limit over tau_max."""
+    merged = check_session(session_nodes(CONFIG, plant="osl"),
+                           [("impedance_controller.tau_max_nm", "osl_driver.torque_limit_nm")])
+    assert merged["osl_driver"]["torque_limit_nm"] == 10.0 and merged["osl_driver"]["gear_ratio"] == 41.5
 
 
 def edited(tmp_path: Path, file: str, node: str, **changes) -> Path:

@@ -51,7 +51,7 @@ class OslDriverConfig(SafetyConfig):
     )
     # the simulated actuator and load cell (the default factories)
     sim_params_file: str = param(
-        "orthosis_sim.yaml",
+        "",
         doc="orthosis_sim parameter file for the simulated ankle behind the actuator ('' = defaults; relative to "
             "the file that names it)",
     )
