@@ -212,7 +212,7 @@ def _hostile(kit: Kit, limit: float, slew_nm_s: float, seconds: float) -> list[c
         if ok or msg.startswith("no service"):
             break
         kit.run_for(0.2, lambda t: 0.0)
-    if "nothing latched" not in msg:
+    if msg and "nothing latched" not in msg:
         clauses[0] = replace(clauses[0], figure=f"{clauses[0].figure}; then /orthosis/enable: {msg}")
     return clauses
 
