@@ -42,6 +42,8 @@ FILES=(
     tests/graph/
     tests/orthosis_sim/test_sim_node.py
     tests/safe_orthosis_driver/
+    tests/device_check/test_kit_processes.py
+    tests/osl_orthosis_driver/
     tests/session_bag/test_recorder_node.py
     tests/session_bag/test_player.py
 )
