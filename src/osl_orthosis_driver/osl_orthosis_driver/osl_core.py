@@ -14,9 +14,11 @@ it arrives, as on the SAFE link. Exceptions from the device are faults, not cras
 from __future__ import annotations
 
 import math
+import os
 import random
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from opensourceleg.actuators.base import CONTROL_MODES
@@ -28,7 +30,16 @@ from safe_orthosis_driver.wire_format import FaultFlag, Mode, SensorFrame
 
 from .config import OslDriverConfig
 
-__all__ = ["OslCore"]
+__all__ = ["OslCore", "log_beside_ros"]
+
+
+def log_beside_ros() -> None:
+    """opensourceleg's logger writes a file per process into the working directory, at DEBUG level: put it
+    with the ROS logs, warnings and above only (it has no public setting for its folder)."""
+    from opensourceleg.logging.logger import LOGGER, LogLevel
+
+    LOGGER._log_path = os.environ.get("ROS_LOG_DIR") or str(Path.home() / ".ros" / "log")  # noqa: SLF001
+    LOGGER.set_file_level(LogLevel.WARNING)
 
 
 class OslCore:
@@ -54,6 +65,7 @@ class OslCore:
         self.last_error = ""
         self.max_abs_sent = 0.0
         self.contact = False
+        log_beside_ros()
         actuator.start()
         actuator.set_control_mode(CONTROL_MODES.IDLE)
         loadcell.start()

@@ -11,7 +11,6 @@ with ``follow_plan`` walks and stands as /session/plan says (as the board emulat
 from __future__ import annotations
 
 import importlib
-import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -66,20 +65,10 @@ def resolve_sim_file(cfg: OslDriverConfig, argv: list[str]) -> OslDriverConfig:
     return cfg.replace(sim_params_file=sim)
 
 
-def log_beside_ros() -> None:
-    """opensourceleg's logger writes a file per process into the working directory, at DEBUG level: put it
-    with the ROS logs, warnings and above only (it has no public setting for its folder)."""
-    from opensourceleg.logging.logger import LOGGER, LogLevel
-
-    LOGGER._log_path = os.environ.get("ROS_LOG_DIR") or str(Path.home() / ".ros" / "log")  # noqa: SLF001
-    LOGGER.set_file_level(LogLevel.WARNING)
-
-
 class OslDriver(DeviceNode):
     def __init__(self) -> None:
         super().__init__(OslDriverConfig.node_name)
         self.cfg = resolve_sim_file(declare_config(self, OslDriverConfig), sys.argv)
-        log_beside_ros()
         try:
             actuator = load_factory("actuator_factory", self.cfg.actuator_factory)(self.cfg)
             loadcell = load_factory("loadcell_factory", self.cfg.loadcell_factory)(self.cfg, actuator)
