@@ -21,7 +21,7 @@ from gait_common.params import NodeParams, read_params_file
 from safe_orthosis_driver.device_node import DeviceNode
 
 from .config import OslDriverConfig
-from .osl_core import OslCore
+from .osl_core import OslCore, log_beside_ros
 
 PARAMETERS = NodeParams("osl_driver", ((OslDriverConfig, ""),), file_keys=("sim_params_file",))
 
@@ -69,6 +69,7 @@ class OslDriver(DeviceNode):
     def __init__(self) -> None:
         super().__init__(OslDriverConfig.node_name)
         self.cfg = resolve_sim_file(declare_config(self, OslDriverConfig), sys.argv)
+        log_beside_ros()  # before a factory builds an actuator: opensourceleg logs from its constructor on
         try:
             actuator = load_factory("actuator_factory", self.cfg.actuator_factory)(self.cfg)
             loadcell = load_factory("loadcell_factory", self.cfg.loadcell_factory)(self.cfg, actuator)

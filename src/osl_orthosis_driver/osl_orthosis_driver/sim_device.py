@@ -30,6 +30,7 @@ from opensourceleg.sensors.base import LoadcellBase
 from safe_orthosis_driver.emulator import make_plant
 
 from .config import OslDriverConfig
+from .osl_core import log_beside_ros
 
 __all__ = ["SimulatedAnkle", "SimulatedActuator", "SimulatedLoadcell", "make_actuator", "make_loadcell",
            "SIM_MOTOR"]
@@ -101,6 +102,7 @@ class SimulatedActuator(ActuatorBase):
         self.offset = zero_offset_rad
         self._current_ma = 0.0
         self.gains: dict[str, float] = {}
+        log_beside_ros()  # ActuatorBase logs at construction already
         super().__init__(tag=tag, gear_ratio=gear_ratio, motor_constants=SIM_MOTOR, frequency=frequency)
 
     @property
