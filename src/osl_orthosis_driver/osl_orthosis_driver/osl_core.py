@@ -59,7 +59,6 @@ class OslCore:
         self._next = monotonic()
         self._boot = random.getrandbits(32)
         self._seq = 0
-        self._faults_seen = 0
         self._mode: Mode | None = None
         self.read_errors = 0
         self.last_error = ""
@@ -110,12 +109,6 @@ class OslCore:
         return SensorFrame(self._seq, self._boot, int(now * 1e6) & 0xFFFFFFFFFFFFFFFF, angle, velocity, torque,
                            self.contact, self.contact, self._mode or Mode.STOPPED, faults)
 
-    def _fault_changed(self) -> bool:
-        n = self.safety.counters.faults_latched
-        changed = n != self._faults_seen
-        self._faults_seen = n
-        return changed
-
     # ---- the DeviceCore calls -------------------------------------------------------
     def wait(self, timeout: float) -> None:
         """Sleep until the next period is due (at most ``timeout``)."""
@@ -138,11 +131,11 @@ class OslCore:
             n = self.safety.counters.frames_new
             samples.append(Sample(now, frame, events, n % self.cfg.publish_every == 0))
         self._apply(now)
-        return samples, self._fault_changed()
+        return samples, self.safety.newly_latched()
 
     def tick(self, now: float) -> bool:
         self.safety.tick(now)
-        fault = self._fault_changed()
+        fault = self.safety.newly_latched()
         if fault:
             self._apply(now)
         return fault
@@ -158,7 +151,7 @@ class OslCore:
 
     def stop(self, now: float) -> None:
         self.safety.stop(now)
-        self._fault_changed()
+        self.safety.newly_latched()
         self._apply(now)
 
     def enable(self, now: float) -> tuple[bool, str]:

@@ -63,7 +63,6 @@ class DriverCore:
         self._sent_at: OrderedDict[int, float] = OrderedDict()
         self._last_echo: int | None = None
         self._last_send_t = -math.inf
-        self._faults_seen = 0
         self.rtt_s: deque[float] = deque(maxlen=cfg.latency_window)
         self.command_age_s: deque[float] = deque(maxlen=cfg.latency_window)
         self.max_abs_sent = 0.0
@@ -98,12 +97,6 @@ class DriverCore:
         self.max_abs_sent = max(self.max_abs_sent, abs(out.torque_nm))
         self.commands_sent += 1
         self.heartbeats_sent += int(heartbeat)
-
-    def _fault_changed(self) -> bool:
-        n = self.safety.counters.faults_latched
-        changed = n != self._faults_seen
-        self._faults_seen = n
-        return changed
 
     # ---- board side ----------------------------------------------------------------
     def wait(self, timeout: float) -> None:
@@ -141,7 +134,7 @@ class DriverCore:
             events = tuple(self.switches.update(now, f.heel_switch, f.toe_switch))
             self._n_new += 1
             samples.append(Sample(now, f, events, self._n_new % self.cfg.publish_every == 0))
-        fault = self._fault_changed()
+        fault = self.safety.newly_latched()
         if fault:
             self._send(clock(), heartbeat=True)
         return samples, fault
@@ -163,14 +156,14 @@ class DriverCore:
     def tick(self, now: float) -> bool:
         """Watchdog and heartbeat; returns whether a fault was newly latched."""
         self.safety.tick(now)
-        fault = self._fault_changed()
+        fault = self.safety.newly_latched()
         if fault or now - self._last_send_t >= 1.0 / self.cfg.heartbeat_hz:
             self._send(now, heartbeat=True)
         return fault
 
     def stop(self, now: float) -> None:
         self.safety.stop(now)
-        self._fault_changed()
+        self.safety.newly_latched()
         self._send(now, heartbeat=True)
 
     def set_transparent(self, transparent: bool, now: float) -> None:

@@ -117,6 +117,7 @@ class SafetySupervisor:
         self._last_sent = 0.0
         self._last_sent_t: float | None = None
         self._last_sent_mode = Mode.STOPPED
+        self._faults_seen = 0
 
     # ---- state ---------------------------------------------------------------------
     @property
@@ -140,6 +141,13 @@ class SafetySupervisor:
         if self._last_cmd_rx is None or self._watchdog_tripped:
             return "idle"
         return "active"
+
+    def newly_latched(self) -> bool:
+        """Whether a fault was latched since the last call (a driver then tells the device and /diagnostics at once)."""
+        n = self.counters.faults_latched
+        changed = n != self._faults_seen
+        self._faults_seen = n
+        return changed
 
     def _latch(self, fault: Fault, why: str) -> None:
         if fault not in self.latched:
