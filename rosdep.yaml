@@ -45,3 +45,10 @@ python3-playwright-pip:
   ubuntu:
     pip:
       packages: [playwright]
+python3-opensourceleg-pip:
+  debian:
+    pip:
+      packages: [opensourceleg]
+  ubuntu:
+    pip:
+      packages: [opensourceleg]

@@ -63,7 +63,6 @@ class DriverCore:
         self._sent_at: OrderedDict[int, float] = OrderedDict()
         self._last_echo: int | None = None
         self._last_send_t = -math.inf
-        self._faults_seen = 0
         self.rtt_s: deque[float] = deque(maxlen=cfg.latency_window)
         self.command_age_s: deque[float] = deque(maxlen=cfg.latency_window)
         self.max_abs_sent = 0.0
@@ -99,13 +98,11 @@ class DriverCore:
         self.commands_sent += 1
         self.heartbeats_sent += int(heartbeat)
 
-    def _fault_changed(self) -> bool:
-        n = self.safety.counters.faults_latched
-        changed = n != self._faults_seen
-        self._faults_seen = n
-        return changed
-
     # ---- board side ----------------------------------------------------------------
+    def wait(self, timeout: float) -> None:
+        """Block until a datagram is waiting or ``timeout`` s have passed."""
+        self.link.wait(timeout)
+
     def poll(self, clock: Callable[[], float]) -> tuple[list[Sample], bool]:
         """Drain the socket. Returns the new samples and whether a fault was newly latched.
 
@@ -137,7 +134,7 @@ class DriverCore:
             events = tuple(self.switches.update(now, f.heel_switch, f.toe_switch))
             self._n_new += 1
             samples.append(Sample(now, f, events, self._n_new % self.cfg.publish_every == 0))
-        fault = self._fault_changed()
+        fault = self.safety.newly_latched()
         if fault:
             self._send(clock(), heartbeat=True)
         return samples, fault
@@ -159,14 +156,14 @@ class DriverCore:
     def tick(self, now: float) -> bool:
         """Watchdog and heartbeat; returns whether a fault was newly latched."""
         self.safety.tick(now)
-        fault = self._fault_changed()
+        fault = self.safety.newly_latched()
         if fault or now - self._last_send_t >= 1.0 / self.cfg.heartbeat_hz:
             self._send(now, heartbeat=True)
         return fault
 
     def stop(self, now: float) -> None:
         self.safety.stop(now)
-        self._fault_changed()
+        self.safety.newly_latched()
         self._send(now, heartbeat=True)
 
     def set_transparent(self, transparent: bool, now: float) -> None:
@@ -188,22 +185,15 @@ class DriverCore:
         new = self._q_new
         self.link_quality = new / (new + lost) if new + lost else math.nan
         self._q_new, self._q_lost = 0, c.frames_lost
-        state = s.state()
-        if s.latched:
-            level, message = ERROR, "fault latched: " + "; ".join(f"{f.value} ({why})" for f, why in s.latched.items())
-        elif state == "waiting":
-            level, message = WARN, "no sensor frame from the board yet"
-        elif not math.isnan(self.link_quality) and self.link_quality < 0.95:
+        level, message, common = s.report()
+        if level == OK and not math.isnan(self.link_quality) and self.link_quality < 0.95:
             level, message = WARN, f"link quality {self.link_quality:.1%}"
-        else:
-            level, message = OK, state
+        elif level == WARN and common["state"] == "waiting":
+            message = "no sensor frame from the board yet"
         malformed = self.link.malformed
         values: dict[str, object] = {
-            "state": state,
-            "faults": ",".join(f.value for f in s.latched) or "none",
-            "transparent": s.transparent,
+            **common,
             "link_quality": f"{self.link_quality:.4f}",
-            "frames_new": c.frames_new,
             "frames_lost": c.frames_lost,
             "frames_duplicate": c.frames_duplicate,
             "frames_late": c.frames_late,
@@ -214,15 +204,9 @@ class DriverCore:
             "board_restarts": c.board_restarts,
             "board_mode": self.board_mode.name if self.board_mode is not None else "unknown",
             "board_faults": repr(FaultFlag(self.board_faults)) if self.board_faults else "none",
-            "commands_accepted": c.commands_accepted,
-            "commands_stale": c.commands_stale,
-            "commands_rejected": c.commands_rejected,
-            "commands_clamped": c.commands_clamped,
-            "watchdog_trips": c.watchdog_trips,
             "commands_sent": self.commands_sent,
             "heartbeats_sent": self.heartbeats_sent,
             "max_abs_sent_torque_nm": f"{self.max_abs_sent:.4f}",
-            "torque_limit_nm": self.cfg.torque_limit_nm,
             "rtt_p50_ms": f"{percentile(self.rtt_s, 50) * 1e3:.3f}",
             "rtt_p99_ms": f"{percentile(self.rtt_s, 99) * 1e3:.3f}",
             "command_age_p50_ms": f"{percentile(self.command_age_s, 50) * 1e3:.3f}",

@@ -24,7 +24,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from enum import Enum
 
-from .config import DriverConfig
+from .config import SafetyConfig
 from .wire_format import FaultFlag, Mode, SensorFrame, seq_diff
 
 __all__ = ["Fault", "SensorVerdict", "CommandVerdict", "SafetyCounters", "Output", "SafetySupervisor"]
@@ -100,7 +100,7 @@ class _Stream:
 class SafetySupervisor:
     """Latched-fault state machine between controller, driver and board."""
 
-    def __init__(self, cfg: DriverConfig) -> None:
+    def __init__(self, cfg: SafetyConfig) -> None:
         self.cfg = cfg
         self.angle_min = math.radians(cfg.angle_min_deg)
         self.angle_max = math.radians(cfg.angle_max_deg)
@@ -117,6 +117,7 @@ class SafetySupervisor:
         self._last_sent = 0.0
         self._last_sent_t: float | None = None
         self._last_sent_mode = Mode.STOPPED
+        self._faults_seen = 0
 
     # ---- state ---------------------------------------------------------------------
     @property
@@ -140,6 +141,13 @@ class SafetySupervisor:
         if self._last_cmd_rx is None or self._watchdog_tripped:
             return "idle"
         return "active"
+
+    def newly_latched(self) -> bool:
+        """Whether a fault was latched since the last call (a driver then tells the device and /diagnostics at once)."""
+        n = self.counters.faults_latched
+        changed = n != self._faults_seen
+        self._faults_seen = n
+        return changed
 
     def _latch(self, fault: Fault, why: str) -> None:
         if fault not in self.latched:
@@ -276,6 +284,31 @@ class SafetySupervisor:
         self._last_sent_t = now
         self._last_sent_mode = out.mode
         return out
+
+    # ---- diagnostics -----------------------------------------------------------------
+    def report(self) -> tuple[int, str, dict[str, object]]:
+        """(level, message, key/values) of the rules, for a driver's /diagnostics (0 OK, 1 WARN, 2 ERROR)."""
+        c = self.counters
+        state = self.state()
+        if self.latched:
+            level, message = 2, "fault latched: " + "; ".join(f"{f.value} ({why})" for f, why in self.latched.items())
+        elif state == "waiting":
+            level, message = 1, "no sensor frame from the device yet"
+        else:
+            level, message = 0, state
+        values: dict[str, object] = {
+            "state": state,
+            "faults": ",".join(f.value for f in self.latched) or "none",
+            "transparent": self.transparent,
+            "frames_new": c.frames_new,
+            "commands_accepted": c.commands_accepted,
+            "commands_stale": c.commands_stale,
+            "commands_rejected": c.commands_rejected,
+            "commands_clamped": c.commands_clamped,
+            "watchdog_trips": c.watchdog_trips,
+            "torque_limit_nm": self.cfg.torque_limit_nm,
+        }
+        return level, message, values
 
     # ---- operator ------------------------------------------------------------------
     def stop(self, now: float) -> None:
