@@ -47,12 +47,15 @@ def error_pct(phi, true):
 
 # ---- defect 1: the fit check --------------------------------------------------------------------
 
-def _sim_fit(index: int, seconds: float = 120.0) -> tuple[np.ndarray, np.ndarray]:
+def _sim_fit(index: int, seconds: float = 120.0, shape_sd_deg: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     from orthosis_sim.population import Population
     from orthosis_sim.simulation import SimConfig, Simulation
 
     cfg = SimConfig.from_params_file(ROOT / "config" / "orthosis_sim.yaml")
-    sim = Simulation(cfg, subject=Population(10, seed=0)[index], seed=index)
+    subject = Population(10, seed=0)[index]
+    if shape_sd_deg is not None:
+        subject = subject.with_(shape_sd_deg=shape_sd_deg)
+    sim = Simulation(cfg, subject=subject, seed=index)
     est = PhaseEstimator(PhaseEstimatorConfig(sample_rate_hz=cfg.sample_rate_hz, phase_source="oscillator"))
     res, ok = [], []
     for _ in range(int(seconds * cfg.sample_rate_hz)):
@@ -67,10 +70,12 @@ def _sim_fit(index: int, seconds: float = 120.0) -> tuple[np.ndarray, np.ndarray
 
 
 def test_the_fit_check_holds_on_a_simulated_subject_with_normal_stride_variability():
-    """Subject 0 of the default population: the residual exceeds the 0.1 bound much of the time
-    (measured 29 % of the walking time, as the audit found), from stride-to-stride variability,
-    not from an unlearned shape; the check holds all the same."""
-    res, ok = _sim_fit(0)
+    """The audit found subject 0's residual over the 0.1 bound 29 % of the walking time, from
+    stride-to-stride variability, not from an unlearned shape. The recalibrated person (issue 26,
+    docs/person_model.md §7) exceeds it about 1 % of the time, as the real recording 0 %: the
+    situation is reproduced with subject 0's shape variability at the top of the population's draw
+    (shape_sd_deg 1.7 deg; measured 33 % over the bound). The check holds all the same."""
+    res, ok = _sim_fit(0, shape_sd_deg=1.7)
     assert np.mean(res > 0.1) > 0.15  # the situation of the defect is reproduced
     assert ok.mean() >= 0.99
 
