@@ -230,15 +230,16 @@ def learning_j(summary_path: str | Path, label: str = "T-1", profile: str = "pap
 
 
 def table(result: dict[str, dict[str, list]], beta_l: float, M: int,
-          learning: dict[str, list[list[float]]] | None = None) -> str:
-    """The decomposition as a markdown table: mean / median J [deg] (share of M-means below β_l)."""
+          learning: Sequence[tuple[str, str, list[list[float]]]] = ()) -> str:
+    """The decomposition as a markdown table: mean / median J [deg] (share of M-means below β_l);
+    ``learning``: (bout, frame, J per subject) of learning subjects' evaluation strides."""
     rows = ["| condition | " + " | ".join(f"J, {f} frame" for f in FRAMES) + " |", "|---|---|---|"]
     for name, costs in result.items():
         if name != "lag":
             rows.append(f"| {name} | " + " | ".join(j_stats(costs[f], beta_l, M).cell() for f in FRAMES) + " |")
-    for f, j in (learning or {}).items():
+    for label, f, j in learning:
         cells = [j_stats(j, beta_l, M).cell() if g == f else "" for g in FRAMES]
-        rows.append("| learning subjects, T-1 evaluation strides | " + " | ".join(cells) + " |")
+        rows.append(f"| learning subjects, {label} evaluation strides | " + " | ".join(cells) + " |")
     lags = result.get("lag", {})
     rows += ["", "mean lag of the estimate (% of the cycle, per subject): "
              + "; ".join(f"{s} " + ", ".join(f"{x:+.2f}" for x in v) for s, v in lags.items())]
@@ -267,10 +268,11 @@ def main(argv: list[str] | None = None) -> int:
 
     def body() -> None:
         res = decompose(a.config, a.profile, a.seed, range(a.subjects))
-        learning = {f: learning_j(p, profile=a.profile, config_dir=a.config) for f, p in studies.items()}
+        learning = [(lab, f, learning_j(p, lab, a.profile, a.config)) for lab in ("T-1", "T-4")
+                    for f, p in studies.items()]
         cfg = load_closed_loop_config(a.config, a.profile).learner
         if a.json:
-            Path(a.json).write_text(json.dumps({"frozen": res, "learning": learning}))
+            Path(a.json).write_text(json.dumps({"frozen": res, "learning": [list(x) for x in learning]}))
         print(table(res, cfg.beta_l_deg, cfg.M, learning))
 
     return run_command("decomposition", body)
