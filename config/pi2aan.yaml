@@ -25,8 +25,8 @@ pi2aan_learner:
     sigma_decay: update       # update: sigma^2 * gamma^updates (Algorithm 1) | stride: sigma * gamma^strides (reading note 5)
     cost_error: deadband      # error of (7) and (13): deadband (3), as the symbols say | raw (2) (reading note 2)
     cost_gain: applied        # g of (7): applied, max(g, 0) (reading notes 9, 11) | signed draw
-    segment_cost_frame: real_time  # errors of (7): real_time, theta_d(phi_hat) vs theta_m | stride, normalised stride (reading note 19)
-    epoch_cost_frame: real_time    # J of (13): the same choice (reading note 19)
+    segment_cost_frame: stride     # errors of (7): stride, the completed stride normalised between its heel strikes | real_time, theta_d(phi_hat) vs theta_m (reading note 19)
+    epoch_cost_frame: stride       # J of (13): the same choice (reading note 19)
     rho: 0.1                  # R = rho * I (reading note 7)
     h: 10.0                   # (9) (reading note 7)
     weighting: paper          # (11): paper (N - n) | theodorou (N - n + 1) (reading note 8)

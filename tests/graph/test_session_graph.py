@@ -219,22 +219,22 @@ def test_extensions_through_the_graph_equal_the_in_process_loop(tmp_path):
     assert_graph_equals_in_process(session, EXTENSIONS_LEARNER, EXTENSIONS_IMPEDANCE)
 
 
-#: reading note 19: (7) and (13) both in the frame of the completed, time-normalised stride (the module's
-#: session runs the default, real-time frame)
-STRIDE_FRAME_LEARNER = {**LEARNER, "segment_cost_frame": "stride", "epoch_cost_frame": "stride"}
+#: reading note 19: (7) and (13) both in the real-time frame, θ_d at the estimated phase sample by sample
+#: (the module's session runs the default, the frame of the completed, time-normalised stride)
+REAL_TIME_FRAME_LEARNER = {**LEARNER, "segment_cost_frame": "real_time", "epoch_cost_frame": "real_time"}
 
 
-def test_the_stride_cost_frame_through_the_graph_equals_the_in_process_loop(tmp_path):
+def test_the_real_time_cost_frame_through_the_graph_equals_the_in_process_loop(tmp_path):
     group = ProcessGroup()
     try:
-        started = start_graph(tmp_path, PROFILE, group, learner=STRIDE_FRAME_LEARNER)
+        started = start_graph(tmp_path, PROFILE, group, learner=REAL_TIME_FRAME_LEARNER)
         rc = started["session_manager"].wait(timeout=900)
         assert rc == 0, group.output(started["session_manager"])
     finally:
         group.stop_all(timeout=15)
     session = read_bag(tmp_path / "bag")
     assert session["msgs"]["/pi2aan/epoch_cost"], "no J: the frame was never exercised"
-    assert_graph_equals_in_process(session, STRIDE_FRAME_LEARNER, {})
+    assert_graph_equals_in_process(session, REAL_TIME_FRAME_LEARNER, {})
 
 
 def test_learner_killed_mid_session_impedance_keeps_last_landscape(tmp_path):

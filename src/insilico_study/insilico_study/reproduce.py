@@ -57,9 +57,9 @@ READINGS: tuple[tuple[str, dict[str, str]], ...] = (
 
 #: one reading changed at a time from the configured ones (notes 18, 19): (name, overrides by section)
 VARIATIONS: tuple[tuple[str, dict[str, dict[str, str]]], ...] = (
-    ("J (13) on the completed stride", {"learner": {"epoch_cost_frame": "stride"}}),
-    ("(7) and (13) on the completed stride",
-     {"learner": {"segment_cost_frame": "stride", "epoch_cost_frame": "stride"}}),
+    ("J (13) in real time", {"learner": {"epoch_cost_frame": "real_time"}}),
+    ("(7) and (13) in real time",
+     {"learner": {"segment_cost_frame": "real_time", "epoch_cost_frame": "real_time"}}),
     ("phase from the oscillator (the paper)", {"phase": {"phase_source": "oscillator"}}),
     ("phase from heel-strike timing alone", {"phase": {"phase_source": "heel_strike"}}),
 )

@@ -86,13 +86,13 @@ class PI2AANConfig(Config):
         "impedance loop applies it (reading note 11)",
     )
     segment_cost_frame: str = param(
-        "real_time", choices=("real_time", "stride"),
+        "stride", choices=("real_time", "stride"),
         doc="reading note 19: the segment errors of (7): 'real_time', theta_d at the estimated phase against "
         "theta_m sample by sample, segmented by the estimated phase; 'stride', the completed stride "
         "time-normalised between its boundaries, theta_d at the normalised phase, segmented by it",
     )
     epoch_cost_frame: str = param(
-        "real_time", choices=("real_time", "stride"),
+        "stride", choices=("real_time", "stride"),
         doc="reading note 19: the same choice for J of (13), the latter half of the evaluation stride",
     )
     rho: float = param(0.1, lo=0.0, doc="R = rho * I_P, control-cost weight of (6a) (reading note 7)")

@@ -9,10 +9,10 @@ flat landscape and intervention mode (Sec. III-D: "All T sessions started with a
 landscape and with the intervention mode"); the stride then under way is not a roll-out (it
 started before the reset).
 
-The frame of the errors (reading note 19): by default θ_d at the estimated phase, sample by sample
-(``real_time``); with ``segment_cost_frame`` / ``epoch_cost_frame`` = ``stride`` the errors of (7) / the
-J of (13) come from the completed stride time-normalised between its boundaries
-(:class:`~pi2aan_controller.stride.NormalisedStrideErrors`).
+The frame of the errors (reading note 19): by default (``segment_cost_frame`` / ``epoch_cost_frame`` =
+``stride``) the errors of (7) / the J of (13) come from the completed stride time-normalised between its
+boundaries (:class:`~pi2aan_controller.stride.NormalisedStrideErrors`); with ``real_time``, θ_d at the
+estimated phase, sample by sample.
 
 The learner node and the in-process harness feed :class:`LearningLoop` the same samples in the
 same order, so the learning trajectory (w after every update, J, modes) is the same.
