@@ -17,14 +17,14 @@ import numpy as np
 import pytest
 
 from insilico_study.closed_loop import ClosedLoop, load_closed_loop_config
+from insilico_study.decomposition import frozen
 from orthosis_sim.human import Subject
 from orthosis_sim.simulation import Simulation
 
 pytestmark = pytest.mark.slow
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 
-FROZEN = Subject.default().with_(shape_sd_deg=0.0, motor_noise_nm=0.0, stride_time_cv=0.0, toe_off_sd=0.0,
-                                 a_fast=0.0, b_fast=0.0, a_slow=1.0, b_slow=0.0, knowledge_rate=0.0)
+FROZEN = frozen(Subject.default(), variability=False)
 
 
 def _run(frame: str) -> tuple[float, float]:
