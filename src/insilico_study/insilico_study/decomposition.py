@@ -265,6 +265,9 @@ def main(argv: list[str] | None = None) -> int:
     studies = dict(s.split("=", 1) for s in a.study if "=" in s)
     if len(studies) != len(a.study) or not set(studies) <= set(FRAMES):
         ap.error(f"--study: expected FRAME=SUMMARY with FRAME one of {', '.join(FRAMES)}, got {a.study}")
+    for f, p in studies.items():
+        if not Path(p).is_file():
+            ap.error(f"--study {f}={p}: expected a study's summary.json, no such file")
 
     def body() -> None:
         res = decompose(a.config, a.profile, a.seed, range(a.subjects))
