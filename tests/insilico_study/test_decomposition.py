@@ -93,3 +93,12 @@ def test_the_floor_grows_with_variability_and_with_the_phase_estimate():
     for src in ("hybrid", "oscillator"):
         assert mean[src]["real_time"] > mean["true"]["real_time"], mean
         assert -5.0 < res["lag"][src][0] < 0.0, res["lag"]  # behind: the foot switches' detection delay
+
+
+def test_a_study_that_is_no_file_is_refused_before_the_run(tmp_path, capsys):
+    from insilico_study.decomposition import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--study", f"stride={tmp_path / 'summary.json'}"])
+    assert exc.value.code == 2
+    assert "expected a study's summary.json, no such file" in capsys.readouterr().err
