@@ -83,10 +83,15 @@ def test_each_graph_records_its_own_session_under_the_contract_names(sessions):
         assert np.allclose(np.diff(samples), 1e7, atol=1e3), f"/{ns}: samples not 10 ms apart"
         plan = Plan.from_json(m["/session/plan"][0][1].data)
         assert len(samples) > 0.95 * plan.bouts[-1].end * 100, f"/{ns}: only {len(samples)} samples"
-        assert [stamp_ns(x) for _, x in m["/gait/phase"]] == samples[: len(m["/gait/phase"])]
+        # nothing of the start is missing (the writers said they matched the recorder before t = 0)
+        assert samples[0] == 0, f"/{ns}: the bag's samples start at {samples[0]} ns"
+        for topic in ("/gait/phase", "/orthosis/torque_command"):
+            got = [stamp_ns(x) for _, x in m[topic]]
+            assert got == samples[: len(got)], f"/{ns}: {topic} starts at {got[:1]} ns, the samples at 0"
         assert len(m["/session/plan"]) == 1 and len(m["/session/target_trajectory"]) == 1, f"/{ns}"
         clocks = [x.clock.sec * 1_000_000_000 + x.clock.nanosec for _, x in m["/clock"]]
         assert clocks and clocks == sorted(clocks), f"/{ns}: /clock went back (another simulator's clock?)"
+        assert clocks[0] == 0, f"/{ns}: the bag's /clock starts at {clocks[0]} ns, not at the first sample"
         # /diagnostics is global: both graphs' statuses, told apart by the fully qualified node name
         names = {st.name for _, arr in m["/diagnostics"] for st in arr.status}
         assert f"/{ns}/pi2aan_learner" in names, f"/{ns}: {sorted(names)}"

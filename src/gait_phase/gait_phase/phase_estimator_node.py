@@ -26,6 +26,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
+from gait_common.lockstep import MatchReporter
 from gait_common.messages import EVENT_QOS, SAMPLE_QOS, joints_msg, node_topic, stride_msg
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
@@ -62,6 +63,7 @@ class PhaseEstimatorNode(Node):
         self.pub = self.create_publisher(JointState, node_topic(PHASE_TOPIC), SAMPLE_QOS)
         self.stride_pub = self.create_publisher(DiagnosticArray, node_topic(STRIDE_TOPIC), EVENT_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.match_report = MatchReporter(self)  # lock-step start-up: says whom its writers matched
         self.create_subscription(JointState, node_topic("/orthosis/joint_states"), self.on_joint_state, SAMPLE_QOS)
         self.create_subscription(Header, node_topic("/orthosis/heel_strike"), self.on_heel_strike, EVENT_QOS)
         self.counts = {

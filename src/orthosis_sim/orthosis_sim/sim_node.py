@@ -32,7 +32,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, String
 
-from gait_common.lockstep import PROGRESS_TOPIC
+from gait_common.lockstep import PROGRESS_TOPIC, MatchReporter
 from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_state, joint_values, node_topic, stamp_ns
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
@@ -56,7 +56,10 @@ Publishes /orthosis/joint_states, /orthosis/heel_strike, /orthosis/toe_off, /sim
 Parameters (node name orthosis_sim):
 """
 
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# /clock ticks once per sample in lock-step, so its writer keeps as many as a per-sample topic: a
+# reliable KEEP_LAST writer drops what a slow reader has not acknowledged once its history is full,
+# and with depth 10 the recorder lost the first 0.5 s of /clock while it opened its first file.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=SAMPLE_QOS.depth, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def usage() -> str:
@@ -88,11 +91,13 @@ class SimNode(Node):
         self.create_subscription(Float64MultiArray, node_topic(TARGET_TOPIC), self.on_target, LATCHED_QOS)
         self.create_subscription(Header, node_topic(PROGRESS_TOPIC), self.on_progress, EVENT_QOS)
         self.start_timer = self.create_timer(0.02, self.try_start)
+        if self.cfg.lockstep:  # says which readers each publisher has matched, until the recorder runs
+            self.match_report = MatchReporter(self)
         self.create_timer(1.0, self.publish_diag)
 
     # ---- start-up ------------------------------------------------------------------------
     def try_start(self) -> None:
-        if not self.stepper.can_start(self.pub_js.get_subscription_count()):
+        if not self.stepper.can_start(self.pub_js.get_subscription_count(), time.monotonic()):
             return
         self.start_timer.cancel()
         self.emit(self.stepper.start(self.get_clock().now().nanoseconds, time.monotonic()))

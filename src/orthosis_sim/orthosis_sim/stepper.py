@@ -159,14 +159,14 @@ class SimStepper:
             self.sim.set_walking(walking)
 
     # ---- start-up ----------------------------------------------------------------------------
-    def can_start(self, subscribers: int) -> bool:
+    def can_start(self, subscribers: int, now: float | None = None) -> bool:
         """Enough subscribers of the samples, the plan if it is waited for, and in lock-step every
-        follower ready."""
+        follower ready (at wall time ``now``, if given: gait_common.lockstep)."""
         if self.started or subscribers < self.cfg.min_subscribers:
             return False
         if self.cfg.wait_for_plan and self.plan is None:
             return False
-        return not self.lockstep or ProgressReporter.all_ready(self.gate)
+        return not self.lockstep or ProgressReporter.all_ready(self.gate, now)
 
     def start(self, t0_ns: int = 0, now: float = 0.0) -> TimedSample | PlanEnd | None:
         """Sample 0 at ``t0_ns`` (lock-step: 0; real time: the clock at start)."""
@@ -238,7 +238,7 @@ class SimStepper:
 
     def on_progress(self, msg: Any, now: float) -> TimedSample | PlanEnd | None:
         """A follower's `/lockstep/progress`; a held command may now be applied."""
-        self.gate.on_progress(msg)
+        self.gate.on_progress(msg, now)
         if self.held_tau is not None:
             return self._advance_when_followers_allow(now)
         return None

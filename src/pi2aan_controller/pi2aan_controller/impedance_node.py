@@ -26,6 +26,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
 
+from gait_common.lockstep import MatchReporter
 from gait_common.messages import SAMPLE_QOS, joint_state, node_topic
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
@@ -58,6 +59,7 @@ class ImpedanceControllerNode(JoinedSampleInputs, Node):
         self.pub_ref = self.create_publisher(JointState, node_topic("/impedance/reference"), SAMPLE_QOS)
         self.pub_gain = self.create_publisher(Float64, node_topic("/impedance/gain"), SAMPLE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.match_report = MatchReporter(self)  # lock-step start-up: says whom its writers matched
         self.init_inputs()
         self.create_subscription(Float64MultiArray, node_topic(POLICY_TOPIC), self.on_policy, SAMPLE_QOS)
         self.create_subscription(Float64MultiArray, node_topic(LANDSCAPE_TOPIC), self.on_landscape, SAMPLE_QOS)

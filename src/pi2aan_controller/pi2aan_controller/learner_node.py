@@ -22,6 +22,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from gait_common.config import Config, param
+from gait_common.lockstep import MatchReporter
 from gait_common.messages import LATCHED_QOS, SAMPLE_QOS, multiarray_msg, node_topic
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
@@ -67,6 +68,7 @@ class LearnerNode(JoinedSampleInputs, Node):
         self.pub_cost = self.create_publisher(Float64, node_topic("/pi2aan/epoch_cost"), SAMPLE_QOS)
         self.pub_mode = self.create_publisher(String, node_topic("/pi2aan/mode"), LATCHED_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.match_report = MatchReporter(self)  # lock-step start-up: says whom its writers matched
         self.init_inputs()
         self.create_service(Trigger, node_topic("/pi2aan/reset"), self.on_reset)
         self.create_timer(1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))

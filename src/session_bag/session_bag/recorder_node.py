@@ -21,10 +21,11 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 from gait_common.config import ConfigError
-from gait_common.lockstep import ProgressReporter
-from gait_common.messages import node_topic
+from gait_common.lockstep import MATCH_TOPIC, MatchLedger, ProgressReporter
+from gait_common.messages import EVENT_QOS, GLOBAL_TOPICS, node_topic
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
 
@@ -61,9 +62,11 @@ parameters (section session_recorder:):
 
 
 #: per-sample topics of the control path: the recorder says ready (gait_common.lockstep) once
-#: it is matched with a publisher of each, so that a lock-step session does not start without them
+#: each has a publisher and every publisher of them (and of /clock) has said it matched the
+#: recorder, so that a lock-step session does not start without them or lose their first samples
 CONTROL_PATH_TOPICS = ("/orthosis/joint_states", "/gait/phase", "/orthosis/torque_command")
-READY_TIMEOUT_S = 10.0
+READY_TIMEOUT_S = 10.0  # then ready anyway, naming what is missing: a topic without a publisher,
+#                         a publisher that never says what it matched (not a node of this project)
 
 
 def _msg_class(msgtype: str) -> Any:
@@ -100,6 +103,11 @@ class SessionRecorder(Node):
         self.counts: dict[str, int] = {}
         self.write_errors = 0
         self._progress = ProgressReporter(self)  # lock-step flow control (gait_common.lockstep)
+        self._matches = MatchLedger()
+        self._match_sub = self.create_subscription(String, node_topic(MATCH_TOPIC),
+                                                   lambda m: self._matches.on_report(m.data), EVENT_QOS)
+        self._first_seen: dict[tuple[str, str], float] = {}
+        self._waived: set[tuple[str, str]] = set()
         # wall clock: sim time stands still before the start and once the plant holds at the end
         self._started_at = time.monotonic()
         self.create_timer(0.2, lambda: self._progress.flush(self._progress.count == 0 and self._ready()),
@@ -118,7 +126,9 @@ class SessionRecorder(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(self.cfg.chunk_seconds, self._wall_flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(1.0, self._diagnostics)
-        self.create_timer(self.cfg.discovery_period_s, self._discover)
+        # wall clock: with use_sim_time a ROS-time timer would not fire before the first /clock, and
+        # /clock itself is among the topics subscribed on discovery (its first 0.5 s were lost so)
+        self.create_timer(self.cfg.discovery_period_s, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self.specs)} topic(s) to {self.path}")
 
     # -- subscriptions
@@ -153,21 +163,41 @@ class SessionRecorder(Node):
         self._subs[topic] = self.create_subscription(cls, node_topic(topic), cb, qos, raw=True)
 
     def _ready(self) -> bool:
-        """Matched with a publisher of each control-path topic it records (lock-step start-up:
-        the simulator waits for this), or READY_TIMEOUT_S after start, whatever is missing."""
-        subs = [self._subs[t] for t in CONTROL_PATH_TOPICS if t in self._subs]
-        if all(sub.get_publisher_count() > 0 for sub in subs):
-            return True
-        if time.monotonic() - self._started_at > READY_TIMEOUT_S:
-            if not getattr(self, "_ready_warned", False):
-                self._ready_warned = True
-                missing = [t for t in CONTROL_PATH_TOPICS
-                           if t in self._subs and self._subs[t].get_publisher_count() == 0]
-                self.get_logger().warning(
-                    f"no publisher of {', '.join(missing)} after {READY_TIMEOUT_S} s: ready anyway"
-                )
-            return True
-        return False
+        """Lock-step start-up (the simulator waits for this): each control-path topic recorded has
+        a publisher, no recorded publisher waits for discovery, and every publisher of a per-sample
+        or event topic that says what it matched (gait_common.lockstep.MatchReporter) has matched
+        this recorder. What is still missing after READY_TIMEOUT_S is named once and waived."""
+        now = time.monotonic()
+        missing = [(t, "") for t in CONTROL_PATH_TOPICS if t in self._subs and not self._publisher_nodes(t)]
+        missing += [(s.topic, "") for s in self._pending if self._publisher_nodes(s.topic)]  # /clock, soon subscribed
+        watched = {self.resolve_topic_name(node_topic(t)): self._publisher_nodes(t) for t, sub in self._subs.items()
+                   if (t not in GLOBAL_TOPICS or t == "/clock") and not self._latched(t)}
+        required = {self.resolve_topic_name(node_topic(t)) for t in (*CONTROL_PATH_TOPICS, "/clock")}
+        missing += [(t, p) for p, t in self._matches.unconfirmed(self.get_fully_qualified_name(), watched, required)]
+        still = []
+        for key in missing:
+            seen = self._first_seen.setdefault(key, now)
+            if key in self._waived:
+                continue
+            if now - max(seen, self._started_at) > READY_TIMEOUT_S:
+                self._waived.add(key)
+                topic, pub = key
+                what = (f"{pub} has not said it matched this recorder on {topic}" if pub
+                        else f"{topic} not subscribed yet" if topic in {p.topic for p in self._pending}
+                        else f"no publisher of {topic}")
+                self.get_logger().warning(f"{what} after {READY_TIMEOUT_S} s: ready without it")
+                continue
+            still.append(key)
+        return not still
+
+    def _publisher_nodes(self, topic: str) -> list[str]:
+        """The publisher nodes (``/ns/name``) of a contract topic, as this node resolves it."""
+        infos = self.get_publishers_info_by_topic(self.resolve_topic_name(node_topic(topic)))
+        return sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
+
+    def _latched(self, topic: str) -> bool:
+        """Transient-local: a late match loses nothing."""
+        return self._subs[topic].qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
 
     def _record_offered_qos(self, topic: str, final: bool) -> None:
         """Record the QoS the topic's publishers offer, as the graph reports them (rosbag2 does the
