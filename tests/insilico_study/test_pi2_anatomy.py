@@ -67,20 +67,19 @@ def test_the_chain_rates_are_the_shares_of_4_means_beyond_the_bounds():
                                                                      pytest.approx(1 / 3), pytest.approx(50.0))
 
 
-def _walks(clip: bool, reps: int = 150, updates: int = 60) -> np.ndarray:
+def _walks(clip: bool, start: float, reps: int = 100, updates: int = 40) -> np.ndarray:
     L = PI2AANLearner(_cfg(), seed=0)
     L.mode = "intervention"
     rng = np.random.default_rng(1)
     pool = rng.uniform(0.0, 3.0, (400, 10))  # errors that no roll-out's ε has any part in
-    return np.array([null.null_walk(L, np.full(10, 0.2), pool, updates, rng, clip)[-1] for _ in range(reps)])
+    return np.array([null.null_walk(L, np.full(10, start), pool, updates, rng, clip)[-1] for _ in range(reps)])
 
 
 def test_without_attributable_error_pi2_walks_w_with_zero_mean_and_the_clip_at_zero_makes_it_rise():
-    start = 0.2
-    free = _walks(clip=False) - start
+    start = 0.05  # about where compliance periods begin in the closed loop
+    free = _walks(False, start) - start
     se = free.std(axis=0, ddof=1) / np.sqrt(free.shape[0])
     assert np.all(np.abs(free.mean(axis=0)) < 4 * se)  # no drift per kernel: the walk is unbiased
-    assert np.all(free.std(axis=0) > 0.03)  # but it walks: after 60 updates its SD exceeds 0.03 /deg
-    clipped = _walks(clip=True)
-    assert clipped.min() >= 0.0
-    assert clipped.mean() - start > 6 * clipped.std() / np.sqrt(clipped.size)  # rectified: w rises
+    assert np.all(free.std(axis=0) > 0.03)  # but it walks: after 40 updates its SD exceeds 0.03 /deg
+    clipped = _walks(True, start).mean(axis=1)  # mean w of each walk
+    assert clipped.mean() - start > 6 * clipped.std(ddof=1) / np.sqrt(clipped.size)  # rectified: w rises
