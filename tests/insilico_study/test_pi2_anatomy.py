@@ -83,3 +83,13 @@ def test_without_attributable_error_pi2_walks_w_with_zero_mean_and_the_clip_at_z
     assert np.all(free.std(axis=0) > 0.03)  # but it walks: after 40 updates its SD exceeds 0.03 /deg
     clipped = _walks(True, start).mean(axis=1)  # mean w of each walk
     assert clipped.mean() - start > 6 * clipped.std(ddof=1) / np.sqrt(clipped.size)  # rectified: w rises
+
+
+def test_the_scripts_refuse_what_is_not_their_input(tmp_path, capsys):
+    import findings_table
+
+    assert findings_table.main([f"seed1={tmp_path / 'none.json'}"]) == 2
+    assert "expected NAME=SUMMARY" in capsys.readouterr().err
+    assert findings_table.main([]) == 2
+    assert anatomy.main(["report", str(tmp_path / "none.npz")]) == 2
+    assert null.main([str(tmp_path / "none.npz")]) == 2
