@@ -7,8 +7,9 @@ real stride-to-stride scatter, but no roll-out's error depends on its ε. Two ve
 [0, g_max] after (12) as the learner does (reading note 11), and unclipped. What comes out is what
 the cost-weighted averaging alone does to w, to compare with the closed loop:
 
-- ``intervention``: from the flat landscape, as many updates as a T-1 session has; the stiffest
-  landscape reached (largest mean w), per kernel;
+- ``intervention``: from the flat landscape, as many intervention updates as a T-1 session has (the
+  subjects' median); the stiffest landscape reached (largest mean g), per kernel, and for the unclipped
+  walk also that of |g|, the stiffness a negative g has under the paper's (1);
 - ``compliance``: from each recorded compliance onset's w, as many updates as that compliance period had;
   whether mean g rose over it (as ``scripts/fig6_facts.py`` counts, periods of >= 10 evaluation strides).
 
@@ -70,11 +71,14 @@ def intervention_null(subjects, reps: int, rng) -> dict[str, np.ndarray]:
     L, pool = _learner("intervention"), _pool(subjects, "intervention")
     out = {"updates": np.asarray(n)}
     for clip in (True, False):
-        peaks = []
+        peaks, mags = [], []
         for _ in range(reps):
-            traj = null_walk(L, np.zeros(L.P), pool, n, rng, clip)
-            peaks.append(_g(traj[int(np.argmax(traj.sum(axis=1)))])[0])
+            g = _g(null_walk(L, np.zeros(L.P), pool, n, rng, clip))
+            peaks.append(g[int(np.argmax(g.sum(axis=1)))])
+            mags.append(np.abs(g[int(np.argmax(np.abs(g).sum(axis=1)))]))
         out["clipped" if clip else "unclipped"] = np.mean(peaks, axis=0)
+        if not clip:  # under the paper's (1) a negative g pulls as a positive one: |g| is the stiffness
+            out["unclipped_abs"] = np.mean(mags, axis=0)
     return out
 
 
@@ -131,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
           f"mean of {a.reps} walks:\n")
     print("| | " + " | ".join(f"φ_{i + 1}" for i in range(10)) + " | stance mean | swing mean |\n|---|" + "---|" * 12)
     for name, v in (("closed loop, T-1 (group mean)", rec), ("null, clipped at 0", iv["clipped"]),
-                    ("null, unclipped", iv["unclipped"])):
+                    ("null, unclipped", iv["unclipped"]), ("null, unclipped, |g|", iv["unclipped_abs"])):
         cells = " | ".join(f"{x:.3f}" for x in v)
         print(f"| {name} | {cells} | {v[STANCE].mean():.3f} | {v[SWING].mean():.3f} |")
     c = compliance_null(subjects, a.reps, rng)
