@@ -339,15 +339,19 @@ def _decision_table(subjects: list[dict[str, np.ndarray]]) -> list[str]:
              "a/(a + b), against the observed; mean J̄ and J of the window's mean stride at the compliance decisions:",
              "", "| session | decisions in compliance / intervention | a | b | a/(a+b) | observed on-time "
              "| J̄ in compliance | J of the mean stride, in compliance | J̄ at a return to intervention "
-             "| J of the mean stride there | g latter half there [1/deg] |", "|---|" + "---|" * 10]
+             "| J of the mean stride there | g latter half there [1/deg] | J̄ in intervention "
+             "| J of the mean stride, in intervention |", "|---|" + "---|" * 12]
     for bout in T_LABELS:
         r = switch_rates(subjects, bout)
-        ds = [d for s in subjects for d in decisions(s, bout) if d["mode"] == "compliance"]
+        every = [d for s in subjects for d in decisions(s, bout)]
+        ds = [d for d in every if d["mode"] == "compliance"]
+        iv = [d for d in every if d["mode"] == "intervention"]
         back = [d for d in ds if d["next"] == "intervention"]
         lines.append(f"| {bout} | {r['n_compliance']:.0f} / {r['n_intervention']:.0f} | {r['a']:.3f} | {r['b']:.3f} "
                      f"| {r['predicted_on_time']:.0f} % | {r['observed_on_time']:.0f} % | {_mean_of(ds, 'Jbar'):.2f} "
                      f"| {_mean_of(ds, 'J_mean_stride'):.2f} | {_mean_of(back, 'Jbar'):.2f} "
-                     f"| {_mean_of(back, 'J_mean_stride'):.2f} | {_mean_of(back, 'g_latter'):.3f} |")
+                     f"| {_mean_of(back, 'J_mean_stride'):.2f} | {_mean_of(back, 'g_latter'):.3f} "
+                     f"| {_mean_of(iv, 'Jbar'):.2f} | {_mean_of(iv, 'J_mean_stride'):.2f} |")
     return lines
 
 
