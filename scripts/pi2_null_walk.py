@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
           f"mean of {a.reps} walks:\n")
     print("| | " + " | ".join(f"φ_{i + 1}" for i in range(10)) + " | stance mean | swing mean |\n|---|" + "---|" * 12)
     for name, v in (("closed loop, T-1 (group mean)", rec), ("null, clipped at 0", iv["clipped"]),
-                    ("null, unclipped", iv["unclipped"]), ("null, unclipped, |g|", iv["unclipped_abs"])):
+                    ("null, unclipped", iv["unclipped"]), ("null, unclipped, magnitude of g", iv["unclipped_abs"])):
         cells = " | ".join(f"{x:.3f}" for x in v)
         print(f"| {name} | {cells} | {v[STANCE].mean():.3f} | {v[SWING].mean():.3f} |")
     c = compliance_null(subjects, a.reps, rng)
