@@ -87,9 +87,11 @@ def test_without_attributable_error_pi2_walks_w_with_zero_mean_and_the_clip_at_z
 
 def test_the_scripts_refuse_what_is_not_their_input(tmp_path, capsys):
     import findings_table
+    import t4_subjects
 
     assert findings_table.main([f"seed1={tmp_path / 'none.json'}"]) == 2
     assert "expected NAME=SUMMARY" in capsys.readouterr().err
     assert findings_table.main([]) == 2
     assert anatomy.main(["report", str(tmp_path / "none.npz")]) == 2
     assert null.main([str(tmp_path / "none.npz")]) == 2
+    assert t4_subjects.main([str(tmp_path / "none.npz")]) == 2
