@@ -73,22 +73,22 @@ def test_cma_draws_as_decay_until_the_first_update_then_adapts_and_restarts_at_a
     err = np.linspace(3.0, 0.5, 10)
     _drive(b, err, 4)  # one update
     assert b.n_updates == 1
-    assert not np.allclose(b.covar, (0.03**2) * np.eye(10))
-    eig = np.linalg.eigvalsh(b.covar)
+    assert not np.allclose(b.exploration.covar, (0.03**2) * np.eye(10))
+    eig = np.linalg.eigvalsh(b.exploration.covar)
     assert eig.min() >= 0.003**2 * (1 - 1e-9) and eig.max() <= 0.1**2 * (1 + 1e-9)
     # the state round-trips with the covariance
     c = PI2AANLearner(PI2AANConfig(**base, exploration="cma"))
     c.load_state_dict(b.state_dict())
-    assert np.array_equal(c.covar, b.covar)
+    assert np.array_equal(c.exploration.covar, b.exploration.covar)
     assert np.array_equal(c.step(err, True).policy, b.step(err, True).policy)
     # zero error: compliance at the first decision, and Σ back to σ²I
     d = PI2AANLearner(PI2AANConfig(**base, exploration="cma"))
     d.reset()
     _drive(d, np.full(10, 2.0), 4)
-    assert not np.allclose(d.covar, (0.03**2) * np.eye(10))
+    assert not np.allclose(d.exploration.covar, (0.03**2) * np.eye(10))
     out = _drive(d, np.zeros(10), 16)
     assert out.mode == COMPLIANCE and out.mode_changed
-    assert np.array_equal(d.covar, (0.03**2) * np.eye(10))
+    assert np.array_equal(d.exploration.covar, (0.03**2) * np.eye(10))
 
 
 # -- adaptive error bounds ---------------------------------------------------------------------
@@ -127,7 +127,7 @@ def test_adaptive_bounds_state_round_trips():
     _drive(L, np.zeros(10), 60)
     M = PI2AANLearner(cfg)
     M.load_state_dict(L.state_dict())
-    assert M.beta == L.beta and M.compliance_epochs == L.compliance_epochs and L.beta[0] < 0.5
+    assert M.beta == L.beta and M.bounds.compliance_epochs == L.bounds.compliance_epochs and L.beta[0] < 0.5
 
 
 def test_extension_parameters_are_checked():

@@ -17,7 +17,7 @@ def test_sigma_decays_per_stride_on_sigma():
     """Sec. III-D: γ = 0.992 leaves σ at 0.992^200 = 20.06 % of σ after 200 strides."""
     lr = PI2AANLearner(PI2AANConfig(sigma=0.03, gamma=0.992, sigma_decay="stride"), seed=1)
     lr.reset()
-    lr.strides_since_mode, lr.updates_since_mode = 200, 40
+    lr.exploration.strides_since_mode, lr.exploration.updates_since_mode = 200, 40
     assert lr.sigma_now == pytest.approx(0.03 * 0.2006, rel=1e-3)  # 0.006018
 
 
@@ -25,7 +25,7 @@ def test_sigma_decays_per_update_on_the_variance():
     """Algorithm 1: N(0, γ^u σ²) after u updates; 50 updates leave σ at 0.992^25 = 81.8 %."""
     lr = PI2AANLearner(PI2AANConfig(sigma=0.03, gamma=0.992, sigma_decay="update"), seed=1)
     lr.reset()
-    lr.strides_since_mode, lr.updates_since_mode = 250, 50
+    lr.exploration.strides_since_mode, lr.exploration.updates_since_mode = 250, 50
     assert lr.sigma_now == pytest.approx(0.024544, rel=1e-4)
 
 
@@ -35,9 +35,9 @@ def test_both_decays_restart_at_a_mode_change():
     lr.reset()
     small = np.full(cfg.N, 0.1)
     lr.step(small, True)  # exploration stride: one update
-    assert lr.updates_since_mode == 1
+    assert lr.exploration.updates_since_mode == 1
     out = lr.step(small, True)  # evaluation stride: J = 0.1 < β_l → compliance
-    assert out.mode_changed and lr.updates_since_mode == 0 and lr.strides_since_mode == 0
+    assert out.mode_changed and lr.exploration.updates_since_mode == 0 and lr.exploration.strides_since_mode == 0
     assert lr.sigma_now == cfg.sigma
 
 

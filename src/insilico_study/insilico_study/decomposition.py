@@ -37,7 +37,7 @@ import numpy as np
 from gait_phase.estimator import PhaseEstimator
 from orthosis_sim.simulation import Simulation
 from orthosis_sim.subject import Subject
-from pi2aan_controller.learner import epoch_cost
+from pi2aan_controller.learner_base import epoch_cost
 from pi2aan_controller.stride import NormalisedStrideErrors, StrideErrorAccumulator
 from pi2aan_controller.target import Target
 from training_session.protocol import make_plan

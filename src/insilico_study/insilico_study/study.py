@@ -40,6 +40,7 @@ import numpy as np
 
 from gait_common.cli import ArgumentParser, writable_folder
 from gait_common.config import ConfigError
+from pi2aan_controller.registry import LEARNERS
 
 from .closed_loop import ClosedLoop, load_closed_loop_config
 from .engine import Engine, EngineSpec, make_engine
@@ -488,7 +489,7 @@ def run_command(prog: str, body: Callable[[], Any]) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     ap = ArgumentParser(prog="pi2aan-study", description=__doc__.split("\n")[0])
-    ap.add_argument("--learner", default="pi2aan", choices=("pi2aan", "stride_level", "ilc", "fixed", "none"),
+    ap.add_argument("--learner", default="pi2aan", choices=LEARNERS,
                     help="learner driving the landscape (default: pi2aan; docs/study.md)")
     ap.add_argument("--subjects", type=int, default=10, help="number of simulated subjects (default: 10)")
     ap.add_argument("--seed", type=int, default=1, help="population seed (default: 1)")

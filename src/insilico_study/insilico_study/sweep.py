@@ -41,6 +41,7 @@ import numpy as np
 from gait_phase.config import PhaseEstimatorConfig
 from orthosis_sim.config import PERSON_FIELDS, SimConfig
 from pi2aan_controller.config import ImpedanceConfig, PI2AANConfig
+from pi2aan_controller.registry import LEARNERS
 
 from .engine import Engine, EngineSpec, make_engine
 from .reproduce import FINDINGS, T_LABELS, _t_windows, findings
@@ -327,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--subjects", type=int, default=10, help="simulated subjects per point")
     ap.add_argument("--seed", type=int, default=1, help="population seed (the same subjects at every point)")
     ap.add_argument("--profile", default="short", choices=("short", "paper"), help="protocol durations")
-    ap.add_argument("--learner", default="pi2aan", choices=("pi2aan", "stride_level", "ilc", "fixed", "none"),
+    ap.add_argument("--learner", default="pi2aan", choices=LEARNERS,
                     help="the learner of every point")
     ap.add_argument("--config", default=str(ROOT_CONFIG), help="folder of the ROS 2 parameter files")
     ap.add_argument("--out", required=True, help="output folder (points/pNNN/ per point, sweep.csv/.md, figure)")

@@ -17,17 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from .config import PI2AANConfig
-from .impedance import kernel_centers, segment_of
-from .learner import (
-    EVALUATION,
-    INTERVENTION,
-    STATE_VERSION,
-    PersistMixin,
-    PI2AANLearner,
-    StrideOutcome,
-    check_errors,
-    epoch_cost,
-)
+from .impedance import kernel_centers, landscape, segment_of
+from .learner import PI2AANLearner
+from .learner_base import EVALUATION, INTERVENTION, PersistMixin, StrideOutcome, check_errors, epoch_cost
 
 __all__ = [
     "FixedLearner",
@@ -40,13 +32,40 @@ __all__ = [
 
 
 class StrideLevelLearner(PI2AANLearner):
-    """PI²-AAN with a single kernel (P = 1): g is one number per stride, explored once per stride."""
+    """PI²-AAN with a single kernel (P = 1): g is one number per stride, explored once per stride.
+
+    It learns one parameter and hands out rows of ``cfg.P`` equal values (the impedance node's P
+    kernels): with P = 1, g ≡ W_j, and a flat row of P values gives the same g in (4).
+    """
 
     type_name = "stride_level"
 
+    def __init__(self, cfg: PI2AANConfig, seed: int | None = None) -> None:
+        self.out_P = cfg.P  # size of the parameter rows handed out (the impedance node's P)
+        super().__init__(cfg, seed)
+
     @staticmethod
-    def _internal_config(cfg: PI2AANConfig) -> PI2AANConfig:
+    def _learning_config(cfg: PI2AANConfig) -> PI2AANConfig:
         return cfg.replace(P=1, noise_per_segment=False)
+
+    def g_centers(self) -> np.ndarray:
+        """The one g at each of the impedance node's P kernel centres."""
+        return np.full(self.out_P, float(super().g_centers()[0]))
+
+    def segment_gains(self, policy: np.ndarray) -> np.ndarray:
+        """As PI²-AAN's, for its own (N, 1) rows or for the (N, cfg.P) rows it hands out."""
+        W = np.asarray(policy, dtype=float)
+        if W.shape[-1] == self.P:
+            return super().segment_gains(W)
+        c = self._icfg
+        g = landscape(self.seg_centers, W, kernel_centers(W.shape[-1]), c.mu, distance=c.kernel_distance)
+        return np.clip(g, -c.g_max, c.g_max)
+
+    def _outcome(self, *, updated: bool, J: float | None, mode_changed: bool, skipped: bool) -> StrideOutcome:
+        out = super()._outcome(updated=updated, J=J, mode_changed=mode_changed, skipped=skipped)
+        out.policy = np.repeat(out.policy, self.out_P, axis=1)
+        out.w = np.full(self.out_P, float(out.w[0]))
+        return out
 
 
 def make_stride_level_learner(cfg: PI2AANConfig, seed: int | None = None) -> StrideLevelLearner:
@@ -70,6 +89,7 @@ class _NoiselessLearner(PersistMixin):
     """Shared plumbing: every stride is a noiseless evaluation stride with its J."""
 
     type_name = ""
+    config_class = PI2AANConfig
 
     def __init__(self, cfg: PI2AANConfig, seed: int | None = None) -> None:
         self.cfg = cfg
@@ -132,15 +152,8 @@ class _NoiselessLearner(PersistMixin):
         pass
 
     def state_dict(self) -> dict:
-        d = {
-            "version": STATE_VERSION,
-            "type": self.type_name,
-            "config": {k: list(v) if isinstance(v, tuple) else v for k, v in self.cfg.to_dict().items()},
-            "seed": self.seed,
-            "n_strides": self.n_strides,
-            "n_skipped": self.n_skipped,
-        }
-        d.update(self._extra_state())
+        d = self._state_header()
+        d.update(n_strides=self.n_strides, n_skipped=self.n_skipped, **self._extra_state())
         return d
 
     def load_state_dict(self, d: dict) -> None:

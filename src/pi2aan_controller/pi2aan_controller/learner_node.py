@@ -28,7 +28,7 @@ from gait_common.params import NodeParams
 from gait_common.topic_layouts import LANDSCAPE_TOPIC, POLICY_TOPIC, encode_landscape, encode_policy
 
 from .config import PI2AANConfig
-from .learner import load_learner
+from .registry import load_learner
 from .learning_loop import LearningLoop, LoopOutput
 from .node_inputs import JoinedSampleInputs
 

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import PI2AANConfig
-from .learner import StrideLearner, StrideOutcome, make_learner
+from .learner_base import StrideLearner, StrideOutcome
+from .registry import make_learner
 from .stride import NormalisedStrideErrors, StrideErrorAccumulator
 from .target import Target
 

@@ -59,7 +59,7 @@ class WhatIfRun:
 
 def relearn(data, cfg, seed: int, name: str = "", changes: dict[str, Any] | None = None) -> WhatIfRun:
     """Drive ``make_learner(cfg, seed)`` over every stride of each T bout of ``data``."""
-    from pi2aan_controller.learner import make_learner
+    from pi2aan_controller.registry import make_learner
 
     learner = make_learner(cfg, seed)
     run = WhatIfRun(name, dict(changes or {}), {}, {}, {}, {}, {}, {})
