@@ -22,8 +22,8 @@ import numpy as np
 
 from pi2aan_controller.config import ImpedanceConfig, PI2AANConfig
 from pi2aan_controller.impedance import applied_gain, impedance_torque, kernel_centers, kernels, segment_centers
-from pi2aan_controller.registry import make_learner
 from pi2aan_controller.pi2 import pi2_update
+from pi2aan_controller.registry import make_learner
 from pi2aan_controller.stride import StrideErrorAccumulator
 from pi2aan_controller.target import make_target
 

@@ -189,4 +189,5 @@ class PersistMixin:
             raise ValueError(f"learner state of type {d.get('type')!r}: expected {self.type_name!r}")
         saved = type(self.cfg).from_mapping(d["config"])
         if saved != self.cfg:
-            raise ValueError(f"learner state has a different configuration (differs in {_differences(self.cfg, saved)})")
+            diff = _differences(self.cfg, saved)
+            raise ValueError(f"learner state has a different configuration (differs in {diff})")

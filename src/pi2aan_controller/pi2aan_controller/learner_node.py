@@ -28,9 +28,9 @@ from gait_common.params import NodeParams
 from gait_common.topic_layouts import LANDSCAPE_TOPIC, POLICY_TOPIC, encode_landscape, encode_policy
 
 from .config import PI2AANConfig
-from .registry import load_learner
 from .learning_loop import LearningLoop, LoopOutput
 from .node_inputs import JoinedSampleInputs
+from .registry import load_learner
 
 USAGE = """usage: pi2aan_learner [--ros-args --params-file config/pi2aan.yaml -p seed:=1 ...]
 
