@@ -2,9 +2,11 @@
 learners and the target trajectory.
 
 Cores (numpy only, no rclpy): ``impedance`` (1)-(5), ``pi2`` (6)-(11), ``learner``
-(PI²-AAN, Algorithm 1, the StrideLearner protocol and ``make_learner``), ``comparison_learners``
-(fixed, ILC, stride-level, none), ``target`` (θ_d), ``stride`` (per-segment RMS error),
-``config`` (PI2AANConfig, ImpedanceConfig). See docs/pi2aan_controller.md.
+(PI²-AAN, Algorithm 1), ``learner_base`` (the StrideLearner protocol, its outcome, costs and state
+file), ``exploration`` and ``error_bounds`` (PI²-AAN's strategies), ``comparison_learners`` (fixed,
+ILC, stride-level, none), ``registry`` (the names of all of them, ``make_learner``), ``target``
+(θ_d), ``stride`` (per-segment RMS error), ``config`` (PI2AANConfig, ImpedanceConfig). See
+docs/pi2aan_controller.md.
 """
 
 from gait_common.compiled import use_compiled
