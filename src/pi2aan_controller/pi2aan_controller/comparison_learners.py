@@ -90,6 +90,7 @@ class _NoiselessLearner(PersistMixin):
 
     type_name = ""
     config_class = PI2AANConfig
+    cfg: PI2AANConfig
 
     def __init__(self, cfg: PI2AANConfig, seed: int | None = None) -> None:
         self.cfg = cfg

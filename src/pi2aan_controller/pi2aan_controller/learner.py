@@ -63,6 +63,7 @@ class PI2AANLearner(PersistMixin):
 
     type_name = "pi2aan"
     config_class = PI2AANConfig
+    cfg: PI2AANConfig
 
     def __init__(self, cfg: PI2AANConfig, seed: int | None = None) -> None:
         self.cfg = cfg

@@ -49,7 +49,7 @@ EXPLORATIONS: tuple[str, ...] = tuple(EXPLORATION_CLASSES)
 ERROR_BOUNDS: tuple[str, ...] = tuple(ERROR_BOUNDS_CLASSES)
 
 
-def resolve(table: Mapping[str, str], name: str, what: str) -> type:
+def resolve(table: Mapping[str, str], name: str, what: str) -> Any:
     """The class registered as ``name`` in ``table``; ValueError naming ``what`` and the names."""
     try:
         module, cls = table[name].split(":")
@@ -58,7 +58,7 @@ def resolve(table: Mapping[str, str], name: str, what: str) -> type:
     return getattr(importlib.import_module(module), cls)
 
 
-def learner_class(name: str) -> type:
+def learner_class(name: str) -> Any:
     """The learner class registered as ``name`` (ValueError naming ``learner`` otherwise)."""
     return resolve(LEARNER_CLASSES, name, "learner")
 
