@@ -53,11 +53,6 @@ __all__ = [
     "load_learner",
 ]
 
-#: the learner's own state-file keys (besides learner_base's header and the strategies' keys)
-_STATE_KEYS = ("mode", "kind", "stride_in_epoch", "epochs_since_decision", "pending", "n_updates", "n_strides",
-               "n_skipped")
-
-
 class PI2AANLearner(PersistMixin):
     """PI²-AAN (Algorithm 1) as a stride-by-stride state machine; see the module docstring."""
 
@@ -250,9 +245,22 @@ class PI2AANLearner(PersistMixin):
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue bit-identically, as plain JSON-able values."""
         d = self._state_header()
-        d.update(rng=self._rng.bit_generator.state, w=self.w.tolist(), J_history=list(self.J_history),
-                 eps_store=self.eps_store.tolist(), r_store=self.r_store.tolist(), eps=self.eps.tolist())
-        d.update({k: getattr(self, "_pending" if k == "pending" else k) for k in _STATE_KEYS})
+        d.update(
+            rng=self._rng.bit_generator.state,
+            w=self.w.tolist(),
+            mode=self.mode,
+            kind=self.kind,
+            stride_in_epoch=self.stride_in_epoch,
+            epochs_since_decision=self.epochs_since_decision,
+            J_history=list(self.J_history),
+            eps_store=self.eps_store.tolist(),
+            r_store=self.r_store.tolist(),
+            eps=self.eps.tolist(),
+            pending=self._pending,
+            n_updates=self.n_updates,
+            n_strides=self.n_strides,
+            n_skipped=self.n_skipped,
+        )
         d.update(self.exploration.state_dict())
         d.update(self.bounds.state_dict())
         return d
