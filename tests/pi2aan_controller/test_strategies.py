@@ -128,3 +128,24 @@ def test_adaptive_bounds_never_cross_the_floor_nor_narrow_the_gap(events, factor
         lo, hi = b.beta
         assert floor <= lo <= last_l and hi - lo >= 1.0 - 1e-12
         last_l = lo
+
+
+# -- state files written before the strategies were split out ---------------------------------------
+
+
+@pytest.mark.parametrize("case", ["decay", "cma_adaptive"])
+def test_a_state_file_from_before_the_split_continues_bit_for_bit(case, tmp_path):
+    """data/state_before_strategies.json: states and the next six policies, written by the learner
+    of main d15f3b5 (one class with the branches), read back by the learner with its strategies."""
+    import json
+    from pathlib import Path
+
+    from pi2aan_controller.registry import load_learner
+
+    saved = json.loads((Path(__file__).parent / "data" / "state_before_strategies.json").read_text())[case]
+    path = tmp_path / "state.json"
+    path.write_text(json.dumps(saved["state"]))
+    L = load_learner(path)
+    policies = [L.step(np.array(e), True).policy.tolist() for e in saved["errors"]]
+    assert policies == saved["policies"]
+    assert list(L.beta) == saved["beta"]
