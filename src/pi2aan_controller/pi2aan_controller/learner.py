@@ -53,6 +53,7 @@ __all__ = [
     "load_learner",
 ]
 
+
 class PI2AANLearner(PersistMixin):
     """PI²-AAN (Algorithm 1) as a stride-by-stride state machine; see the module docstring."""
 
