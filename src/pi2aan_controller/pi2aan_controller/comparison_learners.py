@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .config import PI2AANConfig
-from .impedance import kernel_centers, landscape, segment_of
+from .impedance import kernel_centers, segment_of
 from .learner import PI2AANLearner
 from .learner_base import EVALUATION, INTERVENTION, PersistMixin, StrideOutcome, check_errors, epoch_cost
 
@@ -52,14 +52,9 @@ class StrideLevelLearner(PI2AANLearner):
         """The one g at each of the impedance node's P kernel centres."""
         return np.full(self.out_P, float(super().g_centers()[0]))
 
-    def segment_gains(self, policy: np.ndarray) -> np.ndarray:
-        """As PI²-AAN's, for its own (N, 1) rows or for the (N, cfg.P) rows it hands out."""
-        W = np.asarray(policy, dtype=float)
-        if W.shape[-1] == self.P:
-            return super().segment_gains(W)
-        c = self._icfg
-        g = landscape(self.seg_centers, W, kernel_centers(W.shape[-1]), c.mu, distance=c.kernel_distance)
-        return np.clip(g, -c.g_max, c.g_max)
+    def _row_centers(self, width: int) -> np.ndarray:
+        """Its own (N, 1) rows, or the (N, cfg.P) rows it hands out (the impedance node's kernels)."""
+        return self.centers if width == self.P else kernel_centers(width)
 
     def _outcome(self, *, updated: bool, J: float | None, mode_changed: bool, skipped: bool) -> StrideOutcome:
         out = super()._outcome(updated=updated, J=J, mode_changed=mode_changed, skipped=skipped)

@@ -175,11 +175,15 @@ class PI2AANLearner(PersistMixin):
         return float(lam[0]), float(lam[1])
 
     def segment_gains(self, policy: np.ndarray) -> np.ndarray:
-        """g(φ_j) of (4) with the parameters W_j (N, P) applied in segment j (reading note 9), |g| clipped at g_max."""
+        """g(φ_j) of (4) with the parameters W_j applied in segment j (reading note 9), |g| clipped at g_max."""
         c = self._icfg
-        g = landscape(self.seg_centers, np.asarray(policy, dtype=float), self.centers, c.mu,
-                      distance=c.kernel_distance)
+        W = np.asarray(policy, dtype=float)
+        g = landscape(self.seg_centers, W, self._row_centers(W.shape[-1]), c.mu, distance=c.kernel_distance)
         return np.clip(g, -c.g_max, c.g_max)
+
+    def _row_centers(self, width: int) -> np.ndarray:
+        """The kernel centres of a parameter row of ``width`` values: the learner's own P."""
+        return self.centers
 
     def immediate_cost(self, e: np.ndarray, policy: np.ndarray) -> np.ndarray:
         """r_j = λ_θ·Δθ̄_j² + λ_g·g²(φ_j), eq. (7).
