@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .human import Subject
-from .simulation import _K_TABLE, SensorSample, SimConfig, Simulation, _pop_until
+from .simulation import _K_TABLE, DEG, SensorSample, SimConfig, Simulation, _pop_until
 
 __all__ = ["BatchSample", "BatchSimulation"]
 
@@ -77,6 +77,7 @@ class BatchSimulation:
         self._phase = np.zeros((n, L))
         self._rec_th = np.zeros((n, L))
         self._rec_tau = np.zeros((n, L))
+        self._rec_ref = np.full((n, L), math.nan)  # θ_d presented with each sample's command (deg, NaN: none)
         self._k0 = np.zeros(n, dtype=np.int64)
         self._end = np.zeros(n, dtype=np.int64)      # first sample after the current stride
         self._in_stride = np.zeros(n, dtype=bool)
@@ -117,13 +118,21 @@ class BatchSimulation:
             self._current = self._measure()
         return self._current
 
-    def step(self, torque_command_nm) -> BatchSample:
-        """Hold each subject's command for one sample period; returns the next samples."""
+    def step(self, torque_command_nm, reference_rad: np.ndarray | None = None) -> BatchSample:
+        """Hold each subject's command for one sample period; returns the next samples.
+
+        ``reference_rad``: the θ_d each command presents (rad, NaN: none), as Simulation.step's."""
         tau = np.broadcast_to(np.asarray(torque_command_nm, dtype=float), (self.n,))
         if not np.all(np.isfinite(tau)):
             raise ValueError(f"step: torque commands must be finite, got {tau[~np.isfinite(tau)][:3]}")
         tau = np.clip(tau, -self.cfg.torque_limit_nm, self.cfg.torque_limit_nm)  # as Simulation.step: saturation
         self.sample()
+        if reference_rad is not None:
+            ref = np.asarray(reference_rad, dtype=float) / DEG
+            ins = self._in_stride
+            i = np.where(ins, self.k - self._k0, 0)
+            ref = np.where(np.isfinite(ref), ref, math.nan)
+            self._rec_ref[self._ar, i] = np.where(ins, ref, self._rec_ref[self._ar, i])
         r = self._rows[self._ar, self._entry]
         z = self._z
         e, de, t, dt = z[:, 0], z[:, 1], z[:, 2], z[:, 3]
@@ -155,6 +164,7 @@ class BatchSimulation:
         self._end[j] = st.k0 + n
         self._th[j, :n] = st.th
         self._dth[j, :n] = st.dth
+        self._rec_ref[j, :n] = math.nan
         self._entry_buf[j, :n] = st.entry
         self._phase[j, :n] = st.phase
         self._switch[j] = (*st.heel, *st.toe)
@@ -175,6 +185,7 @@ class BatchSimulation:
                 m = k - st.k0
                 st.rec_th = self._rec_th[j, :m].tolist()
                 st.rec_tau = self._rec_tau[j, :m].tolist()
+                st.rec_ref = self._rec_ref[j, :m].tolist()
             sim.k = k
             sim._prepare(k)
             self._reload(j)

@@ -1,0 +1,94 @@
+"""The learner's per-sample bookkeeping for N subjects: only the strides that ended reach a learner.
+
+:class:`BatchLearning` holds each subject's :class:`~pi2aan_controller.learning_loop.LearningLoop`
+(any learner of the registry, with its own seed) and hands it exactly the calls that change
+something: the first sample of an assisting bout (the reset), the first sample of a new stride (the
+roll-out closes and the learner answers), the first sample after the bout. In between, a sample of
+a stride under way only adds θ_m to the stride's record (the stride frame of reading note 19, which
+both cost frames use by default): that is kept here as one column per sample over the subjects and
+given to the subject's NormalisedStrideErrors, in order, when its stride ends. So subject j's learner
+sees the same numbers, in the same order, as with one LearningLoop per subject.
+
+With a ``real_time`` cost frame every sample also feeds the real-time accumulator at the estimated
+phase; then every sample of every subject goes through its own LearningLoop (the same science,
+at the per-subject speed).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .config import PI2AANConfig
+from .learning_loop import LearningLoop, LoopOutput
+
+__all__ = ["BatchLearning"]
+
+
+class BatchLearning:
+    """N learning loops; :meth:`on_sample` returns the subjects whose loop had something to say."""
+
+    def __init__(self, cfgs: Sequence[PI2AANConfig], seeds: Sequence[int]) -> None:
+        self.loops = [LearningLoop(c, s) for c, s in zip(cfgs, seeds)]
+        self.n = n = len(self.loops)
+        c0 = cfgs[0]
+        self.fast = c0.segment_cost_frame == "stride" and c0.epoch_cost_frame == "stride"
+        self.has_target = np.zeros(n, dtype=bool)
+        self.in_bout = np.zeros(n, dtype=bool)     # the loop's bout is not None
+        self.bout_seen = np.zeros(n, dtype=bool)   # the loop's bout is the current one
+        self.stride = np.full(n, -1, dtype=np.int64)
+        self._label: str | None = None
+        self._cols: list[np.ndarray] = []          # θ_m (deg) of the samples since each loop's last call
+        self._since = np.zeros(n, dtype=np.int64)  # index into _cols of each subject's first such sample
+
+    def set_target(self, j: int, samples_rad: np.ndarray) -> None:
+        self.loops[j].set_target(samples_rad)
+        self.has_target[j] = True
+
+    def on_sample(self, phi: np.ndarray, stride: np.ndarray, valid: np.ndarray, theta_m: np.ndarray,
+                  bout: str | None, assist: bool) -> list[tuple[int, LoopOutput]]:
+        """LearningLoop.on_sample for every subject; returns (j, output) where the output says something."""
+        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(theta_m))):
+            j = int(np.nonzero(~(np.isfinite(phi) & np.isfinite(theta_m)))[0][0])
+            raise ValueError(f"sample of subject {j}: expected finite phase and angle, got phi={phi[j]}, "
+                             f"theta_m={theta_m[j]}")
+        if bout != self._label:
+            self._label = bout
+            self.bout_seen[:] = False
+        active = self.has_target if assist else np.zeros(self.n, dtype=bool)
+        if self.fast:
+            call = np.where(active, ~self.bout_seen | (stride != self.stride), self.in_bout)
+        else:
+            call = active | self.in_bout
+        todo = np.nonzero(call)[0].tolist()
+        out: list[tuple[int, LoopOutput]] = []
+        if self.fast and todo:
+            cols = self._cols
+            for j in todo:  # the stride's samples since the loop's last call, in order
+                add = self.loops[j].normalised.add
+                for col in cols[int(self._since[j]):]:
+                    add(float(col[j]))
+        for j in todo:
+            lp = self.loops[j]
+            o = lp.on_sample(float(phi[j]), int(stride[j]), bool(valid[j]), float(theta_m[j]), bout, assist)
+            self.in_bout[j] = lp.bout is not None
+            self.bout_seen[j] = lp.bout == bout and lp.bout is not None
+            self.stride[j] = -1 if lp.stride is None else lp.stride
+            if o:
+                out.append((j, o))
+        if self.fast:
+            self._keep(np.degrees(theta_m), active & ~call)
+        return out
+
+    def _keep(self, theta_deg: np.ndarray, kept: np.ndarray) -> None:
+        """Record this sample's θ_m for the subjects whose stride goes on; the others (their loop took
+        this sample itself, or they are not in a stride) need none of the columns so far."""
+        cols = self._cols
+        if kept.any():
+            cols.append(theta_deg)
+        self._since[~kept] = len(cols)
+        first = int(self._since.min())
+        if first > 0:  # drop the columns no subject still needs
+            del cols[:first]
+            self._since -= first
