@@ -16,14 +16,41 @@ at the per-subject speed).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from .config import PI2AANConfig
+from .impedance import TWO_PI, deadband
 from .learning_loop import LearningLoop, LoopOutput
+from .stride import NormalisedStrideErrors, segment_rms
+from .target import Target
 
-__all__ = ["BatchLearning"]
+__all__ = ["BatchLearning", "ArrayStrideErrors"]
+
+
+class ArrayStrideErrors(NormalisedStrideErrors):
+    """NormalisedStrideErrors whose stride is handed over as an array and finished in numpy: the
+    same numbers (its operations elementwise, each segment's squares summed in sample order by
+    bincount), at a few microseconds a stride instead of one per sample."""
+
+    def extend(self, theta_m_deg: np.ndarray) -> None:
+        self._theta.extend(theta_m_deg.tolist())
+
+    def finish(self, target: Target) -> np.ndarray:
+        n = len(self._theta)
+        N = self.N
+        phase = 2.0 * math.pi * np.arange(n, dtype=float) / n
+        e = target.sample(phase) - np.array(self._theta, dtype=float)
+        if self.deadband_deg is not None:
+            e = deadband(e, self.deadband_deg)
+        j = (np.remainder(phase, TWO_PI) * N / TWO_PI).astype(np.int64)
+        j = np.where(j < N, j, N - 1)
+        sumsq = np.bincount(j, weights=e * e, minlength=N)
+        count = np.bincount(j, minlength=N)
+        self.reset()
+        return segment_rms(sumsq.tolist(), count.tolist())
 
 
 class BatchLearning:
@@ -39,8 +66,12 @@ class BatchLearning:
         self.bout_seen = np.zeros(n, dtype=bool)   # the loop's bout is the current one
         self.stride = np.full(n, -1, dtype=np.int64)
         self._label: str | None = None
-        self._cols: list[np.ndarray] = []          # θ_m (deg) of the samples since each loop's last call
-        self._since = np.zeros(n, dtype=np.int64)  # index into _cols of each subject's first such sample
+        self._buf = np.zeros((n, 256))             # θ_m (deg) of each subject's samples since its loop's last call
+        self._len = np.zeros(n, dtype=np.int64)
+        self._rows = np.arange(n)
+        if self.fast:
+            for lp in self.loops:
+                lp.normalised = ArrayStrideErrors(lp.normalised.N, lp.normalised.deadband_deg)
 
     def set_target(self, j: int, samples_rad: np.ndarray) -> None:
         self.loops[j].set_target(samples_rad)
@@ -64,11 +95,10 @@ class BatchLearning:
         todo = np.nonzero(call)[0].tolist()
         out: list[tuple[int, LoopOutput]] = []
         if self.fast and todo:
-            cols = self._cols
             for j in todo:  # the stride's samples since the loop's last call, in order
-                add = self.loops[j].normalised.add
-                for col in cols[int(self._since[j]):]:
-                    add(float(col[j]))
+                m = int(self._len[j])
+                if m:
+                    self.loops[j].normalised.extend(self._buf[j, :m])
         for j in todo:
             lp = self.loops[j]
             o = lp.on_sample(float(phi[j]), int(stride[j]), bool(valid[j]), float(theta_m[j]), bout, assist)
@@ -83,12 +113,11 @@ class BatchLearning:
 
     def _keep(self, theta_deg: np.ndarray, kept: np.ndarray) -> None:
         """Record this sample's θ_m for the subjects whose stride goes on; the others (their loop took
-        this sample itself, or they are not in a stride) need none of the columns so far."""
-        cols = self._cols
+        this sample itself, or they are not in a stride) need none of the samples so far."""
+        ln = np.where(kept, self._len, 0)
         if kept.any():
-            cols.append(theta_deg)
-        self._since[~kept] = len(cols)
-        first = int(self._since.min())
-        if first > 0:  # drop the columns no subject still needs
-            del cols[:first]
-            self._since -= first
+            if int(ln.max()) >= self._buf.shape[1]:
+                self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)], axis=1)
+            self._buf[self._rows, ln] = np.where(kept, theta_deg, self._buf[self._rows, ln])
+            ln = ln + kept
+        self._len = ln
