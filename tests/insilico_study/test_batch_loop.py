@@ -31,7 +31,7 @@ def configs(learner: str, seed: int, n: int, extra: dict | None = None):
     return out, [seed * 1000 + i for i in range(n)]
 
 
-def per_subject(cfg, seed):
+def per_subject(cfg, seed, until=None):
     rec = {f: [] for f in FIELDS}
 
     def on_sample(k, s, ps, cmd, bout):
@@ -39,11 +39,11 @@ def per_subject(cfg, seed):
                                  ps.last_stride_valid, cmd.tau_nm, cmd.g, cmd.theta_d_rad, s.true_angle_rad)):
             rec[f].append(v)
 
-    loop = ClosedLoop(cfg, seed=seed, on_sample=on_sample).run()
+    loop = ClosedLoop(cfg, seed=seed, on_sample=on_sample).run(until)
     return {f: np.array(v) for f, v in rec.items()}, loop
 
 
-def batched(cfgs, seeds):
+def batched(cfgs, seeds, until=None):
     rec = {f: [] for f in FIELDS}
 
     def on_sample(k, t, s, ps, cmd, bout):
@@ -51,17 +51,17 @@ def batched(cfgs, seeds):
                                  ps.last_stride_valid, cmd.tau_nm, cmd.g, cmd.theta_d_rad, s.true_angle_rad)):
             rec[f].append(np.array(v))
 
-    loop = BatchClosedLoop(cfgs, seeds, on_sample=on_sample).run()
+    loop = BatchClosedLoop(cfgs, seeds, on_sample=on_sample).run(until)
     return {f: np.stack(v, axis=1) for f, v in rec.items()}, loop
 
 
-def assert_same(cfgs, seeds):
+def assert_same(cfgs, seeds, until=None, learns=True):
     """Every per-sample quantity and every learning event of every subject, to 1e-9 (the discrete
     ones exactly); returns how many values were not bit-identical."""
-    rec, batch = batched(cfgs, seeds)
+    rec, batch = batched(cfgs, seeds, until)
     differ = 0
     for j, (cfg, seed) in enumerate(zip(cfgs, seeds)):
-        ref, loop = per_subject(cfg, seed)
+        ref, loop = per_subject(cfg, seed, until)
         assert batch.samples == loop.samples
         for f in FIELDS:
             a, b = rec[f][j], ref[f]
@@ -80,7 +80,8 @@ def assert_same(cfgs, seeds):
                 values = e.value if isinstance(e.value, tuple) else (e.value,)  # (w, g) of a landscape, or J
                 for x, y in zip(values, r.value if isinstance(r.value, tuple) else (r.value,), strict=True):
                     np.testing.assert_allclose(np.asarray(x, float), np.asarray(y, float), rtol=0, atol=1e-9)
-        assert any(e.kind == "J" for e in ev), "the protocol is long enough for the learner to update"
+        if learns:
+            assert any(e.kind == "J" for e in ev), "the protocol is long enough for the learner to update"
         np.testing.assert_allclose(batch.sim.sims[j].learner.learned_deg, loop.sim.learner.learned_deg, rtol=0,
                                    atol=1e-9)  # what the person learned
     return differ
@@ -99,3 +100,40 @@ def test_batch_equals_per_subject_loops_pi2aan(n, seed):
     differ = assert_same(cfgs, seeds)  # ≤ 1e-9 everywhere, asserted inside
     if numpy_is_libm():
         assert differ == 0, "bit-identical where numpy's transcendental functions are libm's"
+
+
+#: into T-1 far enough for several updates of every learner (BSLN 30 s, break 5 s, T-1 from 35 s)
+UNTIL = 52.0
+
+
+@pytest.mark.parametrize("learner", ["stride_level", "ilc", "fixed", "none"])
+def test_batch_equals_per_subject_loops_every_learner(learner):
+    cfgs, seeds = configs(learner, 5, 2)
+    differ = assert_same(cfgs, seeds, UNTIL, learns=learner in ("stride_level",))
+    if numpy_is_libm():
+        assert differ == 0
+
+
+@pytest.mark.parametrize("section, values", [
+    ("phase", {"phase_source": "oscillator"}),
+    ("phase", {"phase_source": "heel_strike"}),
+    ("learner", {"segment_cost_frame": "real_time", "epoch_cost_frame": "real_time", "cost_error": "raw"}),
+    ("learner", {"epoch_cost_frame": "real_time"}),
+    ("sim", {"teaching_frame": "true_phase"}),
+    ("impedance", {"kernel_distance": "circular", "field": "enhance"}),
+])
+def test_batch_equals_per_subject_loops_every_reading(section, values):
+    extra = {section: values}
+    if "kernel_distance" in values:  # the learner and the field must share it
+        extra["learner"] = {"kernel_distance": values["kernel_distance"]}
+    cfgs, seeds = configs("pi2aan", 9, 2, extra)
+    differ = assert_same(cfgs, seeds, UNTIL)
+    if numpy_is_libm():
+        assert differ == 0
+
+
+def test_batch_refuses_subjects_of_different_configurations():
+    a, _ = configs("pi2aan", 1, 1)
+    b, _ = configs("pi2aan", 1, 1, {"phase": {"phase_source": "oscillator"}})
+    with pytest.raises(ValueError, match="subject 1's phase configuration differs"):
+        BatchClosedLoop([a[0], b[0]], [1, 2])

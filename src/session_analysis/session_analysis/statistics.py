@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+from gait_common.plan import Bout
 
 from .session_data import SessionData
 from .strides import StrideErrors, mode_at, on_time_fraction, stride_errors, target_for
@@ -91,14 +94,24 @@ def analyse_session(data: SessionData) -> SessionResult:
     early, a killed recorder, a bout's file lost) are left out, a bout the recording ends inside
     is cut to it."""
     t_last = float(data.t[-1]) if data.t.size else float("-inf")
-    missing = missing_bouts(data)
+
+    def errors(b: Bout, a0: float) -> StrideErrors:
+        return stride_errors(data.t, data.theta, data.heel_strikes, target_for(data, b), a0, b.end)
+
+    return session_result(data, errors, t_last, missing_bouts(data))
+
+
+def session_result(data: Any, errors: Callable[[Bout, float], StrideErrors], t_last: float,
+                   missing: list[str]) -> SessionResult:
+    """The SessionResult of a session's plan, landscapes, costs, modes, states and dropped counts
+    (``data``: a SessionData or anything with those fields), with ``errors(bout, analysis start)``
+    the bout's strides: from the bag's samples, or from a study's stride record."""
     bouts: dict[str, BoutResult] = {}
     for b in data.plan.bouts:
         if not b.walking or b.label in missing:
             continue
         a0 = b.analysis_start if b.start <= b.analysis_start < b.end else b.start + 0.1 * (b.end - b.start)
-        err = stride_errors(data.t, data.theta, data.heel_strikes, target_for(data, b), a0, b.end)
-        bouts[b.label] = BoutResult(b.label, (a0, b.end), err)
+        bouts[b.label] = BoutResult(b.label, (a0, b.end), errors(b, a0))
     # evaluation strides: each J with the landscape of the update before it
     lt = np.array([land[0] for land in data.landscapes])
     evaluations = []

@@ -47,29 +47,44 @@ def stride_errors(
     """
     hs = np.asarray(heel_strikes, dtype=float)
     hs = hs[(hs >= t0) & (hs < t1)]
-    empty = StrideErrors(*(np.zeros(0) for _ in range(4)))
     if hs.size < 2:
-        return empty
+        return StrideErrors(*(np.zeros(0) for _ in range(4)))
     starts, ends = hs[:-1], hs[1:]
     dur = ends - starts
-    med = float(np.median(dur))
-    keep = (dur >= bounds[0] * med) & (dur <= bounds[1] * med)
-    S = target.size
-    latter = np.arange(S) / S >= 0.5  # φ = 2π s/S ≥ π
     lo = np.searchsorted(t, starts, side="left")
     hi = np.searchsorted(t, ends, side="left")
-    out_s, out_d, out_f, out_l = [], [], [], []
-    for i in np.flatnonzero(keep):
-        e_deg = _stride_error_deg(t, theta, lo[i], hi[i], starts[i], dur[i], target)
-        if e_deg is None:
-            continue
-        out_s.append(starts[i])
-        out_d.append(dur[i])
-        out_f.append(math.sqrt(float(np.mean(e_deg**2))))
-        out_l.append(math.sqrt(float(np.mean(e_deg[latter] ** 2))))
-    if not out_s:
-        return empty
-    return StrideErrors(np.array(out_s), np.array(out_d), np.array(out_f), np.array(out_l))
+    full, latter = np.full(starts.size, np.nan), np.full(starts.size, np.nan)
+    for i in range(starts.size):
+        full[i], latter[i] = stride_rms(t, theta, lo[i], hi[i], starts[i], dur[i], target)
+    return select_strides(starts, ends, full, latter, t0, t1, bounds)
+
+
+def stride_rms(t: np.ndarray, theta: np.ndarray, a: int, b: int, start: float, dur: float,
+               target: np.ndarray) -> tuple[float, float]:
+    """(RMS over the cycle, RMS over φ ≥ π) of θ_d − θ_m of the stride [start, start + dur) whose
+    samples are a..b−1 (and b, the first at its end); NaN, NaN if it has fewer than 4 samples."""
+    e_deg = _stride_error_deg(t, theta, a, b, start, dur, target)
+    if e_deg is None:
+        return math.nan, math.nan
+    latter = np.arange(target.size) / target.size >= 0.5  # φ = 2π s/S ≥ π
+    return math.sqrt(float(np.mean(e_deg**2))), math.sqrt(float(np.mean(e_deg[latter] ** 2)))
+
+
+def select_strides(start: np.ndarray, end: np.ndarray, full: np.ndarray, latter: np.ndarray, t0: float, t1: float,
+                   bounds: tuple[float, float] = STRIDE_BOUNDS) -> StrideErrors:
+    """The strides of [t0, t1) from heel-strike intervals [start, end) of a session (consecutive heel
+    strikes, in order, with their RMS errors by :func:`stride_rms`): those with both heel strikes in
+    the window, a duration within ``bounds`` × their median, and at least 4 samples (finite errors)."""
+    inside = (start >= t0) & (start < t1) & (end < t1)
+    start, full, latter = start[inside], full[inside], latter[inside]
+    dur = end[inside] - start
+    if start.size < 1:
+        return StrideErrors(*(np.zeros(0) for _ in range(4)))
+    med = float(np.median(dur))
+    keep = (dur >= bounds[0] * med) & (dur <= bounds[1] * med) & np.isfinite(full)
+    if not keep.any():
+        return StrideErrors(*(np.zeros(0) for _ in range(4)))
+    return StrideErrors(start[keep], dur[keep], full[keep], latter[keep])
 
 
 def _stride_error_deg(t, theta, a: int, b: int, start: float, dur: float, target: np.ndarray) -> np.ndarray | None:
