@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from insilico_study.batch_loop import BatchClosedLoop
 from insilico_study.stride_record import StrideRecorder
@@ -47,3 +48,40 @@ def test_stride_records_give_the_bags_summary(tmp_path):
     assert summary(from_records) == summary(from_bags)
     saved = [StrideRecord.load(r.save(tmp_path / f"rec_{i}")) for i, r in enumerate(records)]
     assert summary([analyse_record(r) for r in saved]) == summary(from_bags)
+
+
+def _without_paths(summary: dict) -> dict:
+    """summary.json without what names the files (bags/… or strides/…)."""
+    s = json.loads(json.dumps(summary))
+    s.pop("bags")
+    for sub in s["subjects"]:
+        sub.pop("bag")
+    for sub in s["study"]["per_subject"]:
+        sub.pop("bag")
+    return s
+
+
+def test_study_in_batches_with_stride_records_gives_the_study_summary(tmp_path):
+    """pi2aan-study --record strides --batch-size 2 (3 subjects: two batches on one worker) writes the
+    summary.json of the study with bags, but for the file names."""
+    from insilico_study.batch_study import run_study_strides
+    from insilico_study.engine import EngineSpec, make_engine
+    from insilico_study.study import run_study
+
+    kw = dict(config_dir=ROOT / "config", overrides=TINY, figures=False, progress=False)
+    run_study("pi2aan", 3, 6, tmp_path / "full", workers=1, **kw)
+    with make_engine(EngineSpec(workers=1)) as eng:
+        run_study_strides("pi2aan", 3, 6, tmp_path / "strides", engine=eng, batch_size=2, **kw)
+    on_disk = json.loads((tmp_path / "strides" / "summary.json").read_text())
+    assert sorted(p.name for p in (tmp_path / "strides" / "strides").iterdir()) == [
+        f"subject_0{i}.npz" for i in range(3)]
+    full = json.loads((tmp_path / "full" / "summary.json").read_text())
+    assert _without_paths(on_disk) == _without_paths(full)
+
+
+def test_record_strides_refuses_resume(tmp_path, capsys):
+    from insilico_study.study import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--record", "strides", "--resume", "--out", str(tmp_path / "s")])
+    assert exc.value.code == 2 and "--record strides" in capsys.readouterr().err

@@ -498,15 +498,24 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--population", default="default", choices=("default", "non-learner"),
                     help="the drawn subjects, or the same subjects with every learning rate zero (a control)")
     ap.add_argument("--out", required=True, metavar="DIR", help="output folder (bags/, summary.json, report.md)")
+    ap.add_argument("--record", default="full", choices=("full", "strides"),
+                    help="full: a bag per subject (default); strides: per-stride arrays, subjects run in batches")
+    ap.add_argument("--batch-size", type=int, default=None, help="subjects per batch with --record strides")
     add_engine_arguments(ap)
     a = ap.parse_args(argv)
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
+    if a.record == "strides" and (a.resume or (a.batch_size is not None and a.batch_size < 1)):
+        ap.error("--record strides: expected no --resume (not supported) and a --batch-size >= 1")
     check_out(ap, a.out)
     over = {"sim": {"population_kind": a.population}}
 
     def body() -> None:
         with make_engine(engine_spec(a)) as eng:
+            if a.record == "strides":
+                from .batch_study import run_study_strides
+                run_study_strides(a.learner, a.subjects, a.seed, a.out, a.profile, a.config, over, eng, a.batch_size)
+                return
             run_study(a.learner, a.subjects, a.seed, a.out, a.profile, a.workers, a.config, over, engine=eng,
                       resume=a.resume)
 
