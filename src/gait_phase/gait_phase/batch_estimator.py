@@ -74,7 +74,7 @@ class BatchPhaseEstimator:
         """One sample of every subject's ankle angle (rad) at time t (s)."""
         if not math.isfinite(t):
             raise ValueError(f"update: t = {t!r}: expected a finite time in s")
-        if not np.all(np.isfinite(theta)):
+        if not np.isfinite(theta).all():
             j = int(np.nonzero(~np.isfinite(theta))[0][0])
             raise ValueError(f"update: theta_rad of subject {j} = {theta[j]!r}: expected a finite angle in rad")
         if t <= self._t:
@@ -187,25 +187,24 @@ class BatchPhaseEstimator:
 
     def _timed_phase(self, t: float, osc_big_phi: np.ndarray) -> np.ndarray:
         """PhaseEstimator._timed_phase over subjects (meaningful where the timing is known)."""
-        with np.errstate(invalid="ignore", divide="ignore"):
-            frac = (t - self.last) / self.interval
-            turn = TWO_PI * self.hs_turn
-            early = TWO_PI * (self.hs_turn + np.where(0.0 > frac, 0.0, frac))
-            if not self._hybrid:
-                return np.where(frac < _BELOW_ONE, early, TWO_PI * (self.hs_turn + _BELOW_ONE))
-            wait = TWO_PI * (np.floor(self.big_phi / TWO_PI) + _BELOW_ONE)
-            step = TWO_PI * self.dt / self.interval
-            osc_step = osc_big_phi - self.osc_prev
-            step = np.where(np.abs(osc_step / step - 1.0) <= self.cfg.convergence_period_tolerance, osc_step, step)
-            go_on = np.where(turn > self.big_phi, turn, self.big_phi) + step
+        # NaN where the timing is not known yet: NaN arithmetic and comparisons are quiet
+        frac = (t - self.last) / self.interval
+        turn = TWO_PI * self.hs_turn
+        early = TWO_PI * (self.hs_turn + np.where(0.0 > frac, 0.0, frac))
+        if not self._hybrid:
+            return np.where(frac < _BELOW_ONE, early, TWO_PI * (self.hs_turn + _BELOW_ONE))
+        wait = TWO_PI * (np.floor(self.big_phi / TWO_PI) + _BELOW_ONE)
+        step = TWO_PI * self.dt / self.interval
+        osc_step = osc_big_phi - self.osc_prev
+        step = np.where(np.abs(osc_step / step - 1.0) <= self.cfg.convergence_period_tolerance, osc_step, step)
+        go_on = np.where(turn > self.big_phi, turn, self.big_phi) + step
         return np.where(frac < _BELOW_ONE, early, np.where(frac > self.cfg.heel_strike_timeout_periods, wait, go_on))
 
     def _conv_sample(self, t: float, period: np.ndarray, ok: np.ndarray) -> None:
         """ConvergenceMonitor.sample over subjects (last_hs NaN: no heel strike yet)."""
         timeout = self.est[0].conv.timeout_periods
         none = np.isnan(self.last_hs)
-        with np.errstate(invalid="ignore"):
-            lost = ~ok | (~none & (t - self.last_hs > timeout * period))
+        lost = ~ok | (~none & (t - self.last_hs > timeout * period))
         self.converged &= ~(lost | none)
         self.good = np.where(lost, 0, self.good)
         self.bad = np.where(lost, 0, self.bad)

@@ -123,7 +123,7 @@ class BatchSimulation:
 
         ``reference_rad``: the θ_d each command presents (rad, NaN: none), as Simulation.step's."""
         tau = np.broadcast_to(np.asarray(torque_command_nm, dtype=float), (self.n,))
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise ValueError(f"step: torque commands must be finite, got {tau[~np.isfinite(tau)][:3]}")
         tau = np.clip(tau, -self.cfg.torque_limit_nm, self.cfg.torque_limit_nm)  # as Simulation.step: saturation
         self.sample()
@@ -133,16 +133,11 @@ class BatchSimulation:
             i = np.where(ins, self.k - self._k0, 0)
             ref = np.where(np.isfinite(ref), ref, math.nan)
             self._rec_ref[self._ar, i] = np.where(ins, ref, self._rec_ref[self._ar, i])
-        r = self._rows[self._ar, self._entry]
-        z = self._z
-        e, de, t, dt = z[:, 0], z[:, 1], z[:, 2], z[:, 3]
-        u1 = self._motor
-        nz = np.empty_like(z)
-        for i in range(4):
-            o = 6 * i
-            nz[:, i] = (r[:, o] * e + r[:, o + 1] * de + r[:, o + 2] * t + r[:, o + 3] * dt + r[:, o + 4] * tau
-                        + r[:, o + 5] * u1)
-        self._z = nz
+        r = self._rows[self._ar, self._entry].reshape(self.n, 4, 6)
+        x = np.concatenate([self._z, tau[:, None], self._motor[:, None]], axis=1)  # e, de, t, dt, tau, u1
+        p = r * x[:, None, :]
+        # each new state: r_o·e + r_o+1·de + ... + r_o+5·u1, added left to right as Simulation's plant does
+        self._z = p[:, :, 0] + p[:, :, 1] + p[:, :, 2] + p[:, :, 3] + p[:, :, 4] + p[:, :, 5]
         self.k += 1
         self._current = self._measure()
         return self._current

@@ -127,7 +127,7 @@ class BatchImpedance:
             p = np.exp(k * (d * d))
             total = total + p
             num = num + p * rows[:, i]
-        if not np.all(total > 0.0):
+        if not (total > 0.0).all():
             j = int(np.nonzero(~(total > 0.0))[0][0])
             raise ValueError(f"landscape: all {len(self.centers)} kernels vanish at phi = {phi[j]!r} "
                              f"(mu = {cfg.mu!r}): expected a kernel width mu that covers the cycle with P kernels")

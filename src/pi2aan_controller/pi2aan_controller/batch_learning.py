@@ -80,7 +80,7 @@ class BatchLearning:
     def on_sample(self, phi: np.ndarray, stride: np.ndarray, valid: np.ndarray, theta_m: np.ndarray,
                   bout: str | None, assist: bool) -> list[tuple[int, LoopOutput]]:
         """LearningLoop.on_sample for every subject; returns (j, output) where the output says something."""
-        if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(theta_m))):
+        if not (np.isfinite(phi).all() and np.isfinite(theta_m).all()):
             j = int(np.nonzero(~(np.isfinite(phi) & np.isfinite(theta_m)))[0][0])
             raise ValueError(f"sample of subject {j}: expected finite phase and angle, got phi={phi[j]}, "
                              f"theta_m={theta_m[j]}")
