@@ -4,7 +4,9 @@
 Subject-samples per wall second of :class:`BatchClosedLoop` for N subjects (default 1, 10, 100,
 1000) and of :class:`ClosedLoop` (one subject), on the same span of the short profile (from t = 0:
 BSLN, the break, the start of T-1), each in a process of its own, the per-subject loop measured again
-next to every batch so that both see the same load. The ratio is set against issue 29's goal
+next to every batch so that both see the same load. Rates are per CPU second of the process
+(``time.process_time``: on a machine shared with other work, wall time mostly measures the wait for
+a core); the wall-time ratio is printed beside it. The ratio is set against issue 29's goal
 (≥ 20× at N ≥ 100). Memory per subject: the growth of the peak resident set from N = 1 to N,
 divided by N − 1. The largest N runs a shorter span (``--seconds-large``) and says so.
 
@@ -45,17 +47,18 @@ def one(kind: str, n: int, seconds: float) -> dict:
     if kind == "loop":
         ClosedLoop(cfgs[0], seed=seeds[0] + 1).run(until=5.0)  # warm-up: first-use costs are not per sample
         loop = ClosedLoop(cfgs[0], seed=seeds[0])
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         loop.run(until=seconds)
         samples = loop.samples
     else:
         BatchClosedLoop(cfgs[:1], seeds[:1]).run(until=5.0)
         batch = BatchClosedLoop(cfgs, seeds)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         batch.run(until=seconds)
         samples = batch.samples * n
-    wall = time.perf_counter() - t0
-    return {"wall": wall, "rate": samples / wall, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    return {"wall": wall, "cpu": cpu, "rate": samples / cpu, "wall_rate": samples / wall,
+            "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}
 
 
 def spawn(kind: str, n: int, seconds: float) -> dict:
@@ -87,11 +90,13 @@ def main() -> int:
             base = batch
         ratio = batch["rate"] / loop["rate"]
         span = f"{seconds:.0f} s of the short profile" + (" (shortened)" if n >= 1000 else "")
-        print(f"batch closed loop, N = {n}, {span} [subject-samples/s] | {batch['rate']:.0f} | "
+        print(f"batch closed loop, N = {n}, {span} [subject-samples per CPU s] | {batch['rate']:.0f} | "
               f"{loop['rate']:.0f} (per-subject loop, same span) | {ratio:.2f}")
         goal = f"{GOAL:.0f} (goal at N >= 100)" if n >= 100 else "—"
-        print(f"batch vs per-subject loop throughput, N = {n} [x] | {ratio:.1f} | {goal} | "
+        print(f"batch vs per-subject loop throughput, N = {n} [x, per CPU s] | {ratio:.1f} | {goal} | "
               f"{ratio / GOAL:.2f}")
+        wr = batch["wall_rate"] / loop["wall_rate"]
+        print(f"batch vs per-subject loop throughput, N = {n} [x, per wall s] | {wr:.1f} | {goal} | {wr / GOAL:.2f}")
         if base is not None and n > 1:
             per = (batch["maxrss_kb"] - base["maxrss_kb"]) / (n - 1) / 1024
             print(f"batch closed loop memory per subject, N = {n} [MiB] | {per:.2f} | "
