@@ -206,3 +206,16 @@ def params_overlay(path: Path, sections: dict[str, dict]) -> Path:
 
     path.write_text(yaml.safe_dump({node: {"ros__parameters": params} for node, params in sections.items()}))
     return path
+
+
+def session_overlay(path: Path, out: Path, seed: int, changes: dict[str, dict] | None = None, ns: str = "",
+                    config: Path | None = None) -> Path:
+    """The overlay ./run_session.sh gives its lock-step nodes (training_session.session_script), with a
+    test's ``changes`` per node on top; ``ns``: sections keyed ``/<ns>/<node>`` for a namespaced graph."""
+    from training_session.session_script import SessionOptions, overlay_sections
+
+    opts = SessionOptions(profile="short", seed=seed, out=out, config=config or Path(__file__).parents[1] / "config")
+    sections = overlay_sections(opts)
+    for node, values in (changes or {}).items():
+        sections.setdefault(node, {}).update(values)
+    return params_overlay(path, {(f"/{ns}/{node}" if ns else node): p for node, p in sections.items()})

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from rostest_utils import ProcessGroup, params_overlay
+from rostest_utils import ProcessGroup, session_overlay
 from test_session_graph import COMMAND_TIMEOUT_S, CONFIG, LEARNER, NODES, POLICY_TIMEOUT_S, read_bag, stamp_ns
 
 from gait_common.plan import Plan
@@ -39,16 +39,12 @@ def namespaced(path: Path, ns: str, out: Path) -> Path:
 def start_side(tmp: Path, ns: str, seed: int, group: ProcessGroup) -> dict:
     d = tmp / ns
     d.mkdir()
-    overlay = params_overlay(d / "overlay.yaml", {f"/{ns}/{node}": params for node, params in {
-        "orthosis_sim": {"lockstep": True, "seed": seed, "wait_for_plan": True, "min_subscribers": 5,
-                         "followers": "session_recorder", "command_timeout_s": COMMAND_TIMEOUT_S},
-        "phase_estimator": {"use_sim_time": False},
-        "impedance_controller": {"use_sim_time": False, "wait_for_policy": True, "policy_timeout_s": POLICY_TIMEOUT_S},
-        "pi2aan_learner": {"use_sim_time": True, "seed": seed, **LEARNER},
-        "session_recorder": {"use_sim_time": True, "output_dir": str(d), "session_name": "bag"},
-        "session_manager": {"use_sim_time": True, "profile": "short", "short": PROFILE,
-                            "followers": "session_recorder"},
-    }.items()})
+    overlay = session_overlay(d / "overlay.yaml", d / "bag", seed, {
+        "orthosis_sim": {"command_timeout_s": COMMAND_TIMEOUT_S},
+        "impedance_controller": {"policy_timeout_s": POLICY_TIMEOUT_S},
+        "pi2aan_learner": LEARNER,
+        "session_manager": {"short": PROFILE},
+    }, ns=ns)
     started = {}
     for exe, cfg in NODES:
         params = namespaced(CONFIG / cfg, ns, d / cfg)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rostest_utils import DDS_TIMEOUT, ProcessGroup, params_overlay
+from rostest_utils import DDS_TIMEOUT, ProcessGroup, session_overlay
 
 from gait_common.topic_layouts import MultiArray, decode_landscape
 from insilico_study.closed_loop import ClosedLoop, load_closed_loop_config
@@ -73,16 +73,11 @@ POLICY_TIMEOUT_S = 30.0
 def start_graph(tmp: Path, profile: dict, group: ProcessGroup, policy_timeout_s: float = POLICY_TIMEOUT_S,
                 learner: dict | None = None, impedance: dict | None = None) -> dict:
     """Start the six nodes as ./run_session.sh does (lock-step), with a test profile."""
-    overlay = params_overlay(tmp / "overlay.yaml", {
-        "orthosis_sim": {"lockstep": True, "seed": SEED, "wait_for_plan": True, "min_subscribers": 5,
-                         "followers": "session_recorder", "command_timeout_s": COMMAND_TIMEOUT_S},
-        "phase_estimator": {"use_sim_time": False},  # as run_session.sh: stamps only, no /clock per sample
-        "impedance_controller": {"use_sim_time": False, "wait_for_policy": True, "policy_timeout_s": policy_timeout_s,
-                                 **(impedance or {})},
-        "pi2aan_learner": {"use_sim_time": True, "seed": SEED, **(LEARNER if learner is None else learner)},
-        "session_recorder": {"use_sim_time": True, "output_dir": str(tmp), "session_name": "bag"},
-        "session_manager": {"use_sim_time": True, "profile": "short", "short": profile,
-                            "followers": "session_recorder"},
+    overlay = session_overlay(tmp / "overlay.yaml", tmp / "bag", SEED, {
+        "orthosis_sim": {"command_timeout_s": COMMAND_TIMEOUT_S},
+        "impedance_controller": {"policy_timeout_s": policy_timeout_s, **(impedance or {})},
+        "pi2aan_learner": LEARNER if learner is None else learner,
+        "session_manager": {"short": profile},
     })
     return {exe: group.start(exe, "--ros-args", "--params-file", str(CONFIG / cfg), "--params-file", str(overlay),
                              log_dir=tmp / "logs") for exe, cfg in NODES}

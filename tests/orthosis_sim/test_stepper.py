@@ -40,7 +40,7 @@ def test_stamps_are_integer_nanoseconds():
 
 
 def test_config_from_the_node_parameters():
-    c = StepperConfig.of(SimNodeConfig(lockstep=True, followers=" session_recorder, ,other ", max_follower_lag_s=2.0))
+    c = SimNodeConfig(lockstep=True, followers=["session_recorder", "other"], max_follower_lag_s=2.0).part(StepperConfig)
     assert c.lockstep and c.followers == ("session_recorder", "other") and c.max_follower_lag_s == 2.0
 
 
@@ -75,14 +75,14 @@ def test_walking_from_the_bout_of_the_next_sample_before_it_is_computed():
     assert walking == [("rest", False), ("rest", False), ("walk", True), ("walk", True), ("walk", True)]
     # without a plan it walks, unless it waits for one
     assert stepper().start().sample is not None and stepper().sim._walking_wanted
-    no_plan = stepper(StepperConfig(wait_for_plan=True))
+    no_plan = stepper(StepperConfig(lockstep=True, wait_for_plan=True))
     assert not no_plan.can_start(0)
     no_plan.set_plan(plan())
     assert no_plan.can_start(0)
 
 
 def test_can_start_needs_subscribers_and_ready_followers():
-    st = stepper(StepperConfig(min_subscribers=2, followers=("rec",)))
+    st = stepper(StepperConfig(lockstep=True, min_subscribers=2, followers=("rec",)))
     assert not st.can_start(1)
     assert not st.can_start(2)             # the follower has not said ready
     st.on_progress(Gate("rec", 0), 0.0)
@@ -104,7 +104,7 @@ def test_lockstep_applies_only_the_answer_to_the_last_sample():
 
 
 def test_lockstep_miss_steps_with_zero_after_the_timeout():
-    st = stepper(StepperConfig(command_timeout_s=0.5))
+    st = stepper(StepperConfig(lockstep=True, command_timeout_s=0.5))
     st.start(now=10.0)
     assert st.check_timeout(10.4) is None
     out = st.check_timeout(10.5)
@@ -113,7 +113,7 @@ def test_lockstep_miss_steps_with_zero_after_the_timeout():
 
 
 def test_lockstep_holds_a_command_while_a_follower_lags():
-    st = stepper(StepperConfig(command_timeout_s=0.1, followers=("rec",), max_follower_lag_s=0.015))
+    st = stepper(StepperConfig(lockstep=True, command_timeout_s=0.1, followers=("rec",), max_follower_lag_s=0.015))
     st.on_progress(Gate("rec", 0), 0.0)
     st.start(now=0.0)
     assert st.on_command(0, 0.2, 0.0).k == 1      # sample 1 is 10 ms ahead of nothing: allowed

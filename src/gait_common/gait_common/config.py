@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import sys
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +37,7 @@ __all__ = [
     "param",
     "load_params_file",
     "did_you_mean",
+    "default_config_dir",
 ]
 
 
@@ -210,6 +212,12 @@ class Config:
     def to_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
+    def part(self, cls: type[C]) -> C:
+        """The ``cls`` this configuration holds: its fields of that class (a node's Config is made of
+        the cores' Configs, e.g. SimNodeConfig of SimConfig and StepperConfig)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in self.to_dict().items() if k in names})
+
     @classmethod
     def describe(cls) -> dict[str, dict[str, Any]]:
         """Field name → metadata (range, doc, unit, default), for descriptors and docs."""
@@ -270,3 +278,24 @@ def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
             f"(found: {', '.join(map(str, data))})"
         )
     return merged
+
+
+def default_config_dir(package: str, module_file: str | Path) -> Path:
+    """Where a command finds the workspace's parameter files when not given ``--config``.
+
+    A module run from a checkout (``<ws>/src/<package>/<package>/x.py``, an editable or symlinked
+    install) reads the checkout's ``config/``, the files a user edits; an installed package (colcon,
+    ament) reads its share folder, ``share/<package>/config``. Neither found: the share folder's
+    path, which the command then names as missing (pass ``--config``).
+    """
+    here = Path(module_file).resolve()
+    if len(here.parents) > 3 and here.parents[2].name == "src":
+        checkout = here.parents[3] / "config"
+        if checkout.is_dir():
+            return checkout
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory(package)) / "config"
+    except (ImportError, LookupError, OSError, ValueError):  # not installed with ament, or no AMENT_PREFIX_PATH
+        return Path(sys.prefix) / "share" / package / "config"

@@ -21,6 +21,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from .config import Config, ConfigError, misspelt_section
 from .params import ParamsFile, did_you_mean, read_params_file
@@ -53,6 +54,19 @@ def _descriptor(name: str, meta: dict[str, Any]) -> ParameterDescriptor:
     return desc
 
 
+def _ros_default(meta: dict[str, Any]) -> Any:
+    """A field's default as rclpy declares it: a list for a tuple; for an empty one, the array's type
+    (rclpy cannot tell the type of ``[]``, and a file's ``[a, b]`` would then be refused)."""
+    default = meta["default"]
+    if not isinstance(default, tuple):
+        return default
+    if default:
+        return list(default)
+    tname = meta["type"]
+    return (Parameter.Type.STRING_ARRAY if "str" in tname else Parameter.Type.INTEGER_ARRAY if "int" in tname
+            else Parameter.Type.DOUBLE_ARRAY)
+
+
 def declare_config(node: Node, cls: type[C], prefix: str = "", **fixed: Any) -> C:
     """Declare every field of ``cls`` as a parameter of ``node`` and return the validated Config.
 
@@ -66,9 +80,7 @@ def declare_config(node: Node, cls: type[C], prefix: str = "", **fixed: Any) -> 
     for name, meta in cls.describe().items():
         if name in fixed:
             continue
-        default = meta["default"]
-        if isinstance(default, tuple):
-            default = list(default)
+        default = _ros_default(meta)
         try:
             param = node.declare_parameter(prefix + name, default, _descriptor(prefix + name, meta))
         except Exception as exc:  # type mismatch between the file and the default
@@ -79,6 +91,8 @@ def declare_config(node: Node, cls: type[C], prefix: str = "", **fixed: Any) -> 
                 f"expected {meta['type']} {meta['range_text']}"
             ) from None
         value = param.value
+        if value is None:  # an empty list, declared by its type only and not set
+            value = ()
         if isinstance(value, list) or type(value).__name__ == "array":
             value = list(value)
         values[name] = value

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from gait_common.cli import ArgumentParser, writable_folder
-from gait_common.config import ConfigError
+from gait_common.config import ConfigError, default_config_dir
 
 from .closed_loop import ClosedLoop, load_closed_loop_config
 from .engine import Engine, EngineSpec, make_engine
@@ -49,7 +49,8 @@ __all__ = ["SubjectJob", "StudyIncomplete", "StudyRun", "record_subject", "run_s
            "run_subjects", "finish_study", "run_study",
            "main", "add_engine_arguments", "check_out", "engine_spec", "run_command"]
 
-ROOT_CONFIG = Path(__file__).resolve().parents[3] / "config"
+#: the default --config: the checkout's config/, else the installed share/insilico_study/config
+ROOT_CONFIG = default_config_dir("insilico_study", __file__)
 JS_BLOCK = 2000  # joint states per block write: 20 s at 100 Hz
 
 

@@ -10,7 +10,7 @@ from gait_common.config import Config, ConfigError, load_params_file, param
 from .human import Subject
 from .population import as_non_learner, draw_subject
 
-__all__ = ["PERSON_FIELDS", "SimConfig", "SimNodeConfig", "parse_person_set"]
+__all__ = ["PERSON_FIELDS", "SimConfig", "SimNodeConfig", "StepperConfig", "parse_person_set"]
 
 
 #: the Subject fields a person_set may change: every number of the person model
@@ -137,11 +137,10 @@ class SimConfig(Config):
 
 
 @dataclass(frozen=True)
-class SimNodeConfig(SimConfig):
-    """SimConfig plus what only the node needs (how it is clocked and started)."""
+class StepperConfig(Config):
+    """How the simulator is clocked and started (orthosis_sim.stepper): the node's own parameters."""
 
     lockstep: bool = param(False, doc="lock-step: publish /clock and advance on each command (else real time)")
-    seed: int = param(0, lo=0, hi=2**31 - 1, doc="seed of the simulation's random streams")
     command_timeout_s: float = param(
         1.0, lo=0.0, hi=60.0, lo_open=True, doc="lock-step: wall time to wait for a command", unit="s"
     )
@@ -149,15 +148,18 @@ class SimNodeConfig(SimConfig):
         0, lo=0, hi=100, doc="wait for this many /orthosis/joint_states subscriptions before t = 0"
     )
     wait_for_plan: bool = param(False, doc="wait for /session/plan before t = 0 (else walk all the time without one)")
-    publish_truth: bool = param(True, doc="publish /sim/true_phase and /sim/intended_angle")
-    followers: str = param(
-        "", doc="lock-step: comma-separated nodes that report /lockstep/progress (gait_common.lockstep)"
+    followers: tuple[str, ...] = param(
+        (), doc="lock-step: the nodes that report /lockstep/progress (gait_common.lockstep)"
     )
     max_follower_lag_s: float = param(
         5.0, lo=0.1, hi=40.0, doc="lock-step: stay at most this far (sample time) ahead of the slowest follower",
         unit="s",
     )
 
-    def sim_config(self) -> SimConfig:
-        names = {f.name for f in dataclasses.fields(SimConfig)}
-        return SimConfig(**{k: v for k, v in self.to_dict().items() if k in names})
+
+@dataclass(frozen=True)
+class SimNodeConfig(SimConfig, StepperConfig):
+    """The node's parameters: the simulation's (SimConfig), its clocking (StepperConfig) and its seed."""
+
+    seed: int = param(0, lo=0, hi=2**31 - 1, doc="seed of the simulation's random streams")
+    publish_truth: bool = param(True, doc="publish /sim/true_phase and /sim/intended_angle")

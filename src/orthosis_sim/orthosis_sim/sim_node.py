@@ -39,7 +39,7 @@ from gait_common.params import NodeParams
 from gait_common.plan import Plan
 from gait_common.topic_layouts import TARGET_TOPIC, MultiArray, decode_target
 
-from .config import SimNodeConfig
+from .config import SimConfig, SimNodeConfig
 from .simulation import Simulation
 from .stepper import PlanEnd, SimStepper, StepperConfig, TimedSample
 
@@ -75,7 +75,7 @@ class SimNode(Node):
     def __init__(self) -> None:
         super().__init__("orthosis_sim")
         self.cfg = cfg = declare_config(self, SimNodeConfig)
-        self.stepper = SimStepper(Simulation(cfg.sim_config(), seed=cfg.seed), StepperConfig.of(cfg))
+        self.stepper = SimStepper(Simulation(cfg.part(SimConfig), seed=cfg.seed), cfg.part(StepperConfig))
         self.pub_js = self.create_publisher(JointState, node_topic("/orthosis/joint_states"), SAMPLE_QOS)
         self.pub_hs = self.create_publisher(Header, node_topic("/orthosis/heel_strike"), EVENT_QOS)
         self.pub_to = self.create_publisher(Header, node_topic("/orthosis/toe_off"), EVENT_QOS)

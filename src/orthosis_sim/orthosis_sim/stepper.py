@@ -32,6 +32,7 @@ from typing import Any
 from gait_common.lockstep import FollowerGate, ProgressReporter
 from gait_common.plan import Bout, Plan
 
+from .config import StepperConfig
 from .simulation import SensorSample, Simulation
 
 __all__ = ["PlanEnd", "SimStepper", "StepperConfig", "TimedSample", "event_stamp_ns", "sample_stamp_ns"]
@@ -51,24 +52,6 @@ def sample_stamp_ns(k: int, rate_hz: float, t0_ns: int = 0) -> int:
 def event_stamp_ns(t: float, t0_ns: int = 0) -> int:
     """The stamp of a foot-switch event at simulation time t, in integer ns."""
     return t0_ns + round(t * 1e9)
-
-
-@dataclass(frozen=True)
-class StepperConfig:
-    """How the stepper is clocked and started (the node's fields of SimNodeConfig)."""
-
-    lockstep: bool = True
-    command_timeout_s: float = 1.0
-    min_subscribers: int = 0
-    wait_for_plan: bool = False
-    followers: tuple[str, ...] = ()
-    max_follower_lag_s: float = 5.0
-
-    @classmethod
-    def of(cls, cfg: Any) -> StepperConfig:
-        """From an orthosis_sim.config.SimNodeConfig (followers: a comma-separated string)."""
-        return cls(bool(cfg.lockstep), float(cfg.command_timeout_s), int(cfg.min_subscribers), bool(cfg.wait_for_plan),
-                   tuple(f.strip() for f in str(cfg.followers).split(",") if f.strip()), float(cfg.max_follower_lag_s))
 
 
 @dataclass(slots=True)
@@ -96,7 +79,7 @@ class SimStepper:
     def __init__(self, sim: Simulation, cfg: StepperConfig | None = None, plan: Plan | None = None,
                  end_s: float | None = None) -> None:
         self.sim = sim
-        self.cfg = c = cfg if cfg is not None else StepperConfig()
+        self.cfg = c = cfg if cfg is not None else StepperConfig(lockstep=True)  # in process: lock-step
         self.rate = sim.cfg.sample_rate_hz
         self.lockstep = c.lockstep
         self.gate = FollowerGate(c.followers, c.max_follower_lag_s)

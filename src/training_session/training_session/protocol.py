@@ -76,9 +76,9 @@ class SessionConfig(Config):
         0.07, lo=0.0, hi=0.5, lo_open=True, doc="Gaussian s.d. as a fraction of the cycle (reading note 15)"
     )
     target_samples: int = param(200, lo=10, hi=2000, doc="samples of θ_d over the cycle on /session/target_trajectory")
-    followers: str = param(
-        "",
-        doc="comma-separated nodes (/lockstep/progress) that must have handled the last sample before the manager "
+    followers: tuple[str, ...] = param(
+        (),
+        doc="the nodes (/lockstep/progress) that must have handled the last sample before the manager "
             "ends the session",
     )
     follower_timeout_s: float = param(

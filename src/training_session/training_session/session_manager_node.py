@@ -92,7 +92,7 @@ class SessionManagerNode(Node):
         # The end of the session waits for the followers (the recorder) to have handled the last
         # sample: the nodes are stopped right after the manager exits, and what a stopped
         # publisher had not yet delivered would be missing from the bag.
-        self.followers = FollowerGate([f.strip() for f in self.cfg.followers.split(",") if f.strip()], 0.0)
+        self.followers = FollowerGate(self.cfg.followers, 0.0)
         self.create_subscription(Header, node_topic(PROGRESS_TOPIC), self.followers.on_progress, EVENT_QOS)
         self.last_sample_ns = -1
         self.done_since: float | None = None
