@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import pytest
 
-from gait_common.config import Config, ConfigError, load_params_file, param
+from gait_common.config import Config, ConfigError, param
+from gait_common.params import load_params_file
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ def test_params_file_errors_name_file_and_parameter(tmp_path):
     f.write_text("other:\n  ros__parameters: {}\n")
     with pytest.raises(ConfigError, match="no section for node 'example_node'"):
         load_params_file(f, "example_node")
-    with pytest.raises(ConfigError, match="does not exist"):
+    with pytest.raises(ConfigError, match="no such parameter file"):
         load_params_file(tmp_path / "missing.yaml", "x")
     f.write_text("a: [\n")
     with pytest.raises(ConfigError, match="not valid YAML"):

@@ -40,7 +40,8 @@ def test_stamps_are_integer_nanoseconds():
 
 
 def test_config_from_the_node_parameters():
-    c = SimNodeConfig(lockstep=True, followers=["session_recorder", "other"], max_follower_lag_s=2.0).part(StepperConfig)
+    node = SimNodeConfig(lockstep=True, followers=["session_recorder", "other"], max_follower_lag_s=2.0)
+    c = node.part(StepperConfig)
     assert c.lockstep and c.followers == ("session_recorder", "other") and c.max_follower_lag_s == 2.0
 
 
@@ -113,17 +114,19 @@ def test_lockstep_miss_steps_with_zero_after_the_timeout():
 
 
 def test_lockstep_holds_a_command_while_a_follower_lags():
-    st = stepper(StepperConfig(lockstep=True, command_timeout_s=0.1, followers=("rec",), max_follower_lag_s=0.015))
+    # the lag bound is declared >= 0.1 s (StepperConfig): 10 samples at 100 Hz, and a little
+    st = stepper(StepperConfig(lockstep=True, command_timeout_s=0.1, followers=("rec",), max_follower_lag_s=0.105))
     st.on_progress(Gate("rec", 0), 0.0)
     st.start(now=0.0)
-    assert st.on_command(0, 0.2, 0.0).k == 1      # sample 1 is 10 ms ahead of nothing: allowed
-    assert st.on_command(DT_NS, 0.2, 0.0) is None  # sample 2 would be 20 ms ahead: held
+    for k in range(10):                                  # samples 1..10 are at most 100 ms ahead of nothing: allowed
+        assert st.on_command(k * DT_NS, 0.2, 0.0).k == k + 1
+    assert st.on_command(10 * DT_NS, 0.2, 0.0) is None   # sample 11 would be 110 ms ahead: held
     assert st.held_tau == 0.2 and st.counts["follower_waits"] == 1
-    assert st.on_progress(Gate("rec", DT_NS), 0.1).k == 2   # the follower caught up: the held command goes
+    assert st.on_progress(Gate("rec", DT_NS), 0.1).k == 11   # the follower caught up: the held command goes
     assert st.held_tau is None
-    assert st.on_command(2 * DT_NS, 0.2, 0.2) is None        # held again …
+    assert st.on_command(11 * DT_NS, 0.2, 0.2) is None        # held again …
     out = st.check_timeout(0.2 + 10 * 0.1)                   # … until a follower that hangs is given up
-    assert out.k == 3 and st.counts["follower_timeouts"] == 1
+    assert out.k == 12 and st.counts["follower_timeouts"] == 1
 
 
 def test_real_time_steps_with_the_latest_command_and_counts():

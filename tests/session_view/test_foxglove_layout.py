@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gait_common.config import load_params_file
+from gait_common.params import load_params_file
 from gait_common.topic_layouts import encode_landscape
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -52,7 +52,7 @@ def one_line(err: str) -> bool:
     (["pi2aan-study", "--out", "{tmp}/s", "--subjects", "0"], "--subjects must be >= 1, not 0"),
     (["pi2aan-study", "--out", "{tmp}/s", "--bogus"], "unrecognized arguments: --bogus"),
     (["pi2aan-study", "--out", "{tmp}/s", "--config", "{tmp}/nowhere"],
-     "{tmp}/nowhere/orthosis_sim.yaml does not exist"),
+     "{tmp}/nowhere/orthosis_sim.yaml: no such parameter file"),
     (["pi2aan-compare", "--out", "{tmp}/c", "--workers", "0"], "workers = 0: expected >= 1"),
     (["pi2aan-sweep", "--out", "{tmp}/w", "--subjects", "0"], "--subjects must be >= 1, not 0"),
     (["pi2aan-reproduce", "--subjects", "2"], "the following arguments are required: --out"),

@@ -29,13 +29,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
-import yaml
-
 __all__ = [
     "Config",
     "ConfigError",
     "param",
-    "load_params_file",
     "did_you_mean",
     "default_config_dir",
 ]
@@ -201,6 +198,8 @@ class Config:
     @classmethod
     def from_params_file(cls: type[C], path: str | Path, node_name: str | None = None) -> C:
         """Read the ``node_name: ros__parameters:`` section of a ROS 2 parameter file."""
+        from .params import load_params_file  # the one reader of parameter files, built on this module
+
         node = node_name or cls.node_name
         section = load_params_file(path, node)
         return cls.from_mapping(section, source=f"{path} ({node})")
@@ -237,47 +236,6 @@ def misspelt_section(sections: Iterable[str], node_name: str) -> str | None:
         if last not in ("*", "**", "", name) and difflib.get_close_matches(last, [name], n=1, cutoff=0.8):
             return str(section)
     return None
-
-
-def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
-    """The parameters of one node in a ROS 2 parameter file.
-
-    Accepts the node name with or without a leading slash and the ``/**`` wildcard
-    section, as ``--params-file`` does; values from ``/**`` are overridden by the
-    node's own section.
-    """
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"parameter file {path} does not exist") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"parameter file {path} is not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"parameter file {path}: expected a mapping of node names to 'ros__parameters'")
-    typo = misspelt_section(data, node_name)
-    if typo is not None:
-        raise ConfigError(f"parameter file {path}: section '{typo}' names no node; did you mean "
-                          f"'{node_name.lstrip('/')}'?")
-    merged: dict[str, Any] = {}
-    found = False
-    for key in ("/**", node_name.lstrip("/"), "/" + node_name.lstrip("/")):
-        section = data.get(key)
-        if section is None:
-            continue
-        if not isinstance(section, dict) or "ros__parameters" not in section:
-            raise ConfigError(f"parameter file {path}: section '{key}' has no 'ros__parameters'")
-        params = section["ros__parameters"] or {}
-        if not isinstance(params, dict):
-            raise ConfigError(f"parameter file {path}: '{key}.ros__parameters' must be a mapping")
-        merged.update(params)
-        found = found or key != "/**"
-    if not found:
-        raise ConfigError(
-            f"parameter file {path} has no section for node '{node_name}' "
-            f"(found: {', '.join(map(str, data))})"
-        )
-    return merged
 
 
 def default_config_dir(package: str, module_file: str | Path) -> Path:

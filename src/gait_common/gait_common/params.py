@@ -31,7 +31,7 @@ from typing import Any
 
 import yaml
 
-from .config import Config, ConfigError, did_you_mean
+from .config import Config, ConfigError, did_you_mean, misspelt_section
 
 __all__ = [
     "BUILTIN_PARAMETERS",
@@ -39,6 +39,7 @@ __all__ = [
     "ParamsFile",
     "check_session",
     "did_you_mean",
+    "load_params_file",
     "read_params_file",
 ]
 
@@ -159,6 +160,23 @@ def read_params_file(path: str | Path) -> ParamsFile:
             _check_value(f"{p} ({node})", name, value)
         sections.setdefault(node, {}).update(flat)
     return ParamsFile(p, sections)
+
+
+def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
+    """The parameters one node reads from a parameter file, as ``--params-file`` gives them: the
+    ``/**`` sections overridden by the node's own (nested names dotted: ``short.bsln_s``).
+
+    Raises ConfigError for a bad file, for a file without a section for the node, and for a section
+    named almost like it (``phase_estimatr``: rcl would silently ignore it)."""
+    pf = read_params_file(path)
+    typo = misspelt_section(pf.sections, node_name)
+    if typo is not None:
+        raise ConfigError(f"parameter file {path}: section '{typo}' names no node; did you mean "
+                          f"'{node_name.lstrip('/')}'?")
+    if node_of(node_name) not in pf.nodes():
+        raise ConfigError(f"parameter file {path} has no section for node '{node_name}' "
+                          f"(found: {', '.join(pf.sections)})")
+    return pf.for_node(node_name)
 
 
 @dataclass(frozen=True)

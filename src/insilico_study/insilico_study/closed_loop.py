@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from gait_common.config import Config, ConfigError, load_params_file
+from gait_common.config import Config, ConfigError
+from gait_common.params import load_params_file
 from gait_phase.config import PhaseEstimatorConfig
 from gait_phase.estimator import PhaseEstimator
 from orthosis_sim.simulation import SensorSample, SimConfig, Simulation

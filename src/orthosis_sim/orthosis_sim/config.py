@@ -5,7 +5,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from gait_common.config import Config, ConfigError, load_params_file, param
+from gait_common.config import Config, ConfigError, param
+from gait_common.params import load_params_file
 
 from .human import Subject
 from .population import as_non_learner, draw_subject

@@ -15,8 +15,8 @@ from typing import Any
 
 import yaml
 
-from gait_common.config import ConfigError, load_params_file
-from gait_common.params import NodeParams, read_params_file
+from gait_common.config import ConfigError
+from gait_common.params import NodeParams, load_params_file, read_params_file
 from gait_common.realtime import apply_rt_priority
 
 from .config import EmulatorConfig

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gait_common.config import Config, ConfigError, load_params_file, param
+from gait_common.config import Config, ConfigError, param
+from gait_common.params import load_params_file
 
 #: the topic whose value starts a new MCAP file (split_by_bout); which of its values are walking
 #: bouts the plan on PLAN_TOPIC says, and before a plan is seen, every value but NOT_BOUTS

@@ -17,7 +17,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from gait_common.config import Config, ConfigError, load_params_file, param
+from gait_common.config import Config, ConfigError, param
+from gait_common.params import load_params_file
 from gait_common.plan import Bout, Plan
 
 __all__ = ["Bout", "Plan", "ProfileConfig", "SessionConfig", "make_plan", "load_profile"]
@@ -114,8 +115,8 @@ def load_profile(path: str | Path, profile: str) -> ProfileConfig:
     if profile not in PROFILES:
         raise ConfigError(f"parameter 'profile' = {profile!r}: expected one of {', '.join(PROFILES)}")
     section = load_params_file(path, SessionConfig.node_name)
-    values = section.get(profile)
-    if not isinstance(values, dict):
+    values = {k.removeprefix(f"{profile}."): v for k, v in section.items() if k.startswith(f"{profile}.")}
+    if not values:
         raise ConfigError(f"parameter file {path}: session_manager has no '{profile}' profile mapping")
     return ProfileConfig.from_mapping(values, source=f"{path} (session_manager.{profile})")
 

@@ -184,7 +184,7 @@ def write_overlay(path: Path, sections: dict[str, dict[str, Any]]) -> Path:
 
 
 def _schema(node: SessionNode) -> NodeParams:
-    schema = getattr(importlib.import_module(node.schema), "PARAMETERS")
+    schema = importlib.import_module(node.schema).PARAMETERS
     return schema if schema.node == node.node else dataclasses.replace(schema, node=node.node)
 
 
@@ -250,7 +250,8 @@ def parse_options(argv: Sequence[str]) -> tuple[SessionOptions, list[str]]:
     expected = {a.option_strings[0]: a.help for a in _parser()._actions if a.option_strings}
     args = list(argv)
     for i, a in enumerate(args):  # an option's value, else one line (not argparse's usage text)
-        if a in expected and a != "--view" and (i + 1 == len(args) or args[i + 1] == "" or args[i + 1].startswith("--")):
+        value = args[i + 1] if i + 1 < len(args) else ""
+        if a in expected and a != "--view" and (value == "" or value.startswith("--")):
             raise ConfigError(f"{a}: missing value; expected {expected[a]}")
         if a.startswith("--") and a.partition("=")[0] not in expected:
             raise ConfigError(f"unknown option '{a}'")
