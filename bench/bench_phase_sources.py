@@ -93,8 +93,8 @@ def sim_open_loop_case(index: int, source: str, drop: float, seconds: float = 12
 def sim_closed_loop_case(index: int, source: str, drop: float) -> tuple[float, ...]:
     from insilico_study.closed_loop import ClosedLoop, load_closed_loop_config
 
-    over = {"sim": {"subject_index": index, "population_seed": 0, "event_miss_rate": drop},
-            "phase": {"phase_source": source}}
+    over = {"orthosis_sim": {"subject_index": index, "population_seed": 0, "event_miss_rate": drop},
+            "phase_estimator": {"phase_source": source}}
     cfg = load_closed_loop_config(ROOT / "config", "short", index, overrides=over)
     errs: list[float] = []
     conv: list[bool] = []

@@ -92,7 +92,7 @@ def test_each_graph_equals_its_own_seeds_in_process_closed_loop(sessions):
     got_first = {}
     for ns, seed in SIDES.items():
         cfg = load_closed_loop_config(CONFIG, "short", seed, overrides={
-            "profile": {**PROFILE, "pt_delays_s": tuple(PROFILE["pt_delays_s"])}, "learner": LEARNER,
+            "session_manager": {"short": PROFILE}, "pi2aan_learner": LEARNER,
         })
         loop = ClosedLoop(cfg, seed=seed).run()
         expect_w = [e.value[0] for e in loop.events if e.kind == "landscape"]

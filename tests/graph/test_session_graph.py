@@ -173,9 +173,9 @@ def test_graph_equals_in_process_closed_loop(session):
 
 
 def assert_graph_equals_in_process(session: dict, learner: dict, impedance: dict) -> None:
+    # the same overrides by node as the graph's overlay (start_graph)
     cfg = load_closed_loop_config(CONFIG, "short", SEED, overrides={
-        "profile": {**PROFILE, "pt_delays_s": tuple(PROFILE["pt_delays_s"])}, "learner": learner,
-        "impedance": impedance,
+        "session_manager": {"short": PROFILE}, "pi2aan_learner": learner, "impedance_controller": impedance,
     })
     loop = ClosedLoop(cfg, seed=SEED).run()
     expect_w = [e.value[0] for e in loop.events if e.kind == "landscape"]

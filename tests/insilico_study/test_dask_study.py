@@ -20,8 +20,9 @@ import pytest
 from rostest_utils import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
-TINY = {"profile": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2, pt_delays_s=(5.0, 15.0), pt_s=10.0,
-                        ramp_s=5.0, bsln_window_s=20.0, pt_window_s=8.0)}
+TINY = {"session_manager": {"short": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2,
+                                          pt_delays_s=(5.0, 15.0), pt_s=10.0, ramp_s=5.0, bsln_window_s=20.0,
+                                          pt_window_s=8.0)}}
 DASK = str(Path(sys.executable).parent / "dask")
 TIMEOUT = 120.0  # a loaded 2-core machine: a worker's start takes seconds, a tiny subject ~5 s
 

@@ -32,8 +32,8 @@ def _run(frame: str) -> tuple[float, float]:
     is θ_d(φ̂) − θ_d(φ + lag), what the jitter of the phase estimate alone puts under J."""
     # the paper's oscillator: with no stride variability at all it is the smoother estimate (the heel-strike
     # timing carries the detection latency's jitter), and this test is about the person's frame
-    cfg = load_closed_loop_config(CONFIG, "short", 1, overrides={"learner": {"learner": "fixed", "fixed_g": 0.0},
-                                                                 "phase": {"phase_source": "oscillator"}})
+    cfg = load_closed_loop_config(CONFIG, "short", 1, overrides={
+        "pi2aan_learner": {"learner": "fixed", "fixed_g": 0.0}, "phase_estimator": {"phase_source": "oscillator"}})
     loop = ClosedLoop(cfg, seed=5)
     loop.sim = sim = Simulation(cfg.sim, FROZEN, seed=5)
     bins = sim.cfg.learning_bins

@@ -78,12 +78,12 @@ def test_the_cost_frame_and_the_phase_source_are_readings_of_the_matrix(repo_roo
     matrix = runs()
     assert [f for _, _, f in matrix][:4] == ["reading_1", "reading_2", "reading_3", "reading_4"]
     by_name = {name: over for name, over, _ in matrix}
-    assert by_name["J (13) in real time"] == {"learner": {"epoch_cost_frame": "real_time"}}
-    assert by_name["(7) and (13) in real time"]["learner"]["segment_cost_frame"] == "real_time"
-    assert by_name["phase from the oscillator (the paper)"] == {"phase": {"phase_source": "oscillator"}}
+    assert by_name["J (13) in real time"] == {"pi2aan_learner": {"epoch_cost_frame": "real_time"}}
+    assert by_name["(7) and (13) in real time"]["pi2aan_learner"]["segment_cost_frame"] == "real_time"
+    assert by_name["phase from the oscillator (the paper)"] == {"phase_estimator": {"phase_source": "oscillator"}}
     assert len({f for _, _, f in matrix}) == len(matrix)
     for _, over, _ in matrix:
         cfg = load_closed_loop_config(repo_root / "config", "short", 1, overrides=over)
-        for section, values in over.items():
+        for node, values in over.items():
             for key, value in values.items():
-                assert getattr(getattr(cfg, section), key) == value
+                assert getattr(cfg.by_node()[node], key) == value

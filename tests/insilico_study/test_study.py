@@ -12,8 +12,9 @@ from insilico_study.study import SubjectJob, record_subject, run_study
 from session_analysis.session_data import load_session
 
 ROOT = Path(__file__).resolve().parents[2]
-TINY = {"profile": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2, pt_delays_s=(5.0, 15.0), pt_s=10.0,
-                        ramp_s=5.0, bsln_window_s=20.0, pt_window_s=8.0)}
+TINY = {"session_manager": {"short": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2,
+                                          pt_delays_s=(5.0, 15.0), pt_s=10.0, ramp_s=5.0, bsln_window_s=20.0,
+                                          pt_window_s=8.0)}}
 
 
 def test_study_writes_analysable_bags_and_the_summary_contract(tmp_path):
@@ -39,7 +40,7 @@ def test_subject_bag_holds_the_closed_loop_learning_trajectory(tmp_path):
     job = SubjectJob(str(tmp_path / "s0"), str(ROOT / "config"), "short", 3, 1, "pi2aan", TINY)
     record_subject(job)
     data = load_session(tmp_path / "s0")
-    over = {**TINY, "learner": {"learner": "pi2aan"}, "sim": {"subject_index": 1, "population_seed": 3}}
+    over = {**TINY, "pi2aan_learner": {"learner": "pi2aan"}, "orthosis_sim": {"subject_index": 1, "population_seed": 3}}
     loop = ClosedLoop(load_closed_loop_config(ROOT / "config", "short", 3 + 1, overrides=over), seed=3 * 1000 + 1).run()
     expect = [e.value[0] for e in loop.events if e.kind == "landscape"]
     got = [w for _, w, _ in data.landscapes]

@@ -11,18 +11,19 @@ import pytest
 from insilico_study.sweep import Vary, design, parse_vary, point_overrides, run_sweep
 
 ROOT = Path(__file__).resolve().parents[2]
-TINY = {"profile": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2, pt_delays_s=(5.0, 15.0), pt_s=10.0,
-                        ramp_s=5.0, bsln_window_s=20.0, pt_window_s=8.0)}
+TINY = {"session_manager": {"short": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2,
+                                          pt_delays_s=(5.0, 15.0), pt_s=10.0, ramp_s=5.0, bsln_window_s=20.0,
+                                          pt_window_s=8.0)}}
 
 
 def test_parse_vary_ranges_lists_and_errors():
     assert parse_vary("person.torque_perception_nm=0.05:1.0") == Vary("person.torque_perception_nm", 0.05, 1.0)
-    assert parse_vary("controller.sigma=0.01:0.1:log").log
-    assert parse_vary("controller.cost_error=raw,deadband").values == ("raw", "deadband")
-    assert parse_vary("phase.phase_source=oscillator,heel_strike").values == ("oscillator", "heel_strike")
+    assert parse_vary("pi2aan_learner.sigma=0.01:0.1:log").log
+    assert parse_vary("pi2aan_learner.cost_error=raw,deadband").values == ("raw", "deadband")
+    assert parse_vary("phase_estimator.phase_source=oscillator,heel_strike").values == ("oscillator", "heel_strike")
     with pytest.raises(ValueError, match="did you mean 'person.torque_perception_nm'"):
         parse_vary("person.torque_perseption_nm=0.1:1")
-    with pytest.raises(ValueError, match="expected a name person.X"):
+    with pytest.raises(ValueError, match="expected a name person.X or NODE.X"):
         parse_vary("human.slack_rate=0.1:1")
     with pytest.raises(ValueError, match="expected LO < HI"):
         parse_vary("person.slack_rate=0.1:0.01")
@@ -31,10 +32,10 @@ def test_parse_vary_ranges_lists_and_errors():
 
 
 def test_grid_and_latin_hypercube():
-    a, b = Vary("person.slack_rate", 0.0, 1.0), Vary("controller.sigma", 0.01, 0.1, log=True)
+    a, b = Vary("person.slack_rate", 0.0, 1.0), Vary("pi2aan_learner.sigma", 0.01, 0.1, log=True)
     grid = design([a, b], None, 3, 1)
     assert len(grid) == 9 and sorted({p["person.slack_rate"] for p in grid}) == [0.0, 0.5, 1.0]
-    assert sorted({round(p["controller.sigma"], 12) for p in grid}) == [0.01, round(math.sqrt(0.001), 12), 0.1]
+    assert sorted({round(p["pi2aan_learner.sigma"], 12) for p in grid}) == [0.01, round(math.sqrt(0.001), 12), 0.1]
     lhs = design([a, b], 8, 3, 1)
     assert len(lhs) == 8
     # a Latin hypercube: each of the 8 equal strata of each range holds exactly one point
@@ -46,9 +47,10 @@ def test_grid_and_latin_hypercube():
 def test_point_overrides_reach_the_configuration():
     from insilico_study.closed_loop import load_closed_loop_config
 
-    over = point_overrides({"person.torque_perception_nm": 0.7, "controller.sigma": 0.05, "controller.tau_max_nm": 3.0,
-                            "phase.phase_source": "heel_strike"}, TINY)
-    cfg = load_closed_loop_config(ROOT / "config", "short", overrides={**over, "sim": {**over["sim"],
+    over = point_overrides({"person.torque_perception_nm": 0.7, "pi2aan_learner.sigma": 0.05,
+                            "impedance_controller.tau_max_nm": 3.0, "phase_estimator.phase_source": "heel_strike"},
+                           TINY)
+    cfg = load_closed_loop_config(ROOT / "config", "short", overrides={**over, "orthosis_sim": {**over["orthosis_sim"],
                                                                                       "subject_index": 2}})
     assert cfg.learner.sigma == 0.05 and cfg.impedance.tau_max_nm == 3.0
     assert cfg.phase.phase_source == "heel_strike"

@@ -16,8 +16,9 @@ from reliability_utils import report
 from insilico_study.study import run_command, run_study
 
 ROOT = Path(__file__).resolve().parents[2]
-TINY = {"profile": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2, pt_delays_s=(5.0, 15.0), pt_s=10.0,
-                        ramp_s=5.0, bsln_window_s=20.0, pt_window_s=8.0)}
+TINY = {"session_manager": {"short": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2,
+                                          pt_delays_s=(5.0, 15.0), pt_s=10.0, ramp_s=5.0, bsln_window_s=20.0,
+                                          pt_window_s=8.0)}}
 KW = dict(config_dir=ROOT / "config", overrides=TINY, figures=False, progress=False)
 
 

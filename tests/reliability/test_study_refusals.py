@@ -75,7 +75,7 @@ COMMANDS = {
     "pi2aan-study": (study_main, ["--subjects", "1"]),
     "pi2aan-compare": (compare_main, ["--subjects", "1"]),
     "pi2aan-reproduce": (reproduce_main, ["--subjects", "1"]),
-    "pi2aan-sweep": (sweep_main, ["--subjects", "1", "--vary", "controller.sigma=0.01,0.02"]),
+    "pi2aan-sweep": (sweep_main, ["--subjects", "1", "--vary", "pi2aan_learner.sigma=0.01,0.02"]),
     "pi2aan-whatif": (whatif_main, ["BAG"]),
     "pi2aan-analyze": (analyze_main, ["BAG"]),
 }
@@ -138,14 +138,14 @@ def test_an_out_of_range_seed_is_one_line_before_any_subject(tmp_path, capsys, p
 
 def test_a_refused_sweep_leaves_nothing_that_blocks_the_corrected_one(tmp_path, capsys):
     out = tmp_path / "sw"
-    vary = ["--vary", "controller.sigma=0.01,0.02"]
+    vary = ["--vary", "pi2aan_learner.sigma=0.01,0.02"]
     assert _exit_code(sweep_main, ["--subjects", "1", "--seed", "-5", *vary, "--workers", "1", "--out", str(out)]) == 2
     _one_line(capsys.readouterr().err)
     assert not (out / "sweep.json").exists()
-    twice = ["--vary", "controller.sigma=0.01,0.02", "--vary", "controller.sigma=0.03"]
+    twice = ["--vary", "pi2aan_learner.sigma=0.01,0.02", "--vary", "pi2aan_learner.sigma=0.03"]
     assert _exit_code(sweep_main, ["--subjects", "1", *twice, "--out", str(out)]) == 2
     line = _one_line(capsys.readouterr().err)
-    assert "controller.sigma: given 2 times" in line and not (out / "sweep.json").exists(), line
+    assert "pi2aan_learner.sigma: given 2 times" in line and not (out / "sweep.json").exists(), line
     report("8: sweep refused, then corrected", "a sweep refused (bad --seed), the same --vary twice",
            "no sweep.json left behind; a parameter varied twice refused in one line", f"exit 2: {line}")
 

@@ -38,6 +38,7 @@ __all__ = [
     "NodeParams",
     "ParamsFile",
     "check_session",
+    "flatten",
     "did_you_mean",
     "load_params_file",
     "read_params_file",
@@ -49,13 +50,13 @@ INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 WILDCARD = "/**"
 
 
-def _flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """Nested mappings become dotted names, as rcl reads them (``paper: {bsln_s: 1.0}`` → ``paper.bsln_s``)."""
     out: dict[str, Any] = {}
     for k, v in values.items():
         name = f"{prefix}{k}"
         if isinstance(v, dict):
-            out.update(_flatten(v, name + "."))
+            out.update(flatten(v, name + "."))
         else:
             out[name] = v
     return out
@@ -155,7 +156,7 @@ def read_params_file(path: str | Path) -> ParamsFile:
         if not isinstance(params, dict):
             raise ConfigError(f"{p}: '{key}.ros__parameters' is a {type(params).__name__}; expected a mapping "
                               "of parameter names to values")
-        flat = _flatten(params)
+        flat = flatten(params)
         for name, value in flat.items():
             _check_value(f"{p} ({node})", name, value)
         sections.setdefault(node, {}).update(flat)

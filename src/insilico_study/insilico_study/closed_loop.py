@@ -19,15 +19,15 @@ files the nodes load.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gait_common.config import Config, ConfigError
-from gait_common.params import load_params_file
+from gait_common.config import Config, ConfigError, did_you_mean
+from gait_common.params import flatten, load_params_file
 from gait_phase.config import PhaseEstimatorConfig
 from gait_phase.estimator import PhaseEstimator
 from orthosis_sim.simulation import SensorSample, SimConfig, Simulation
@@ -35,7 +35,7 @@ from orthosis_sim.stepper import SimStepper, TimedSample, event_stamp_ns, sample
 from pi2aan_controller.config import ImpedanceConfig, PI2AANConfig
 from pi2aan_controller.impedance_loop import ImpedanceLoop, TorqueSample
 from pi2aan_controller.learning_loop import LearningLoop
-from training_session.protocol import ProfileConfig, SessionConfig, load_profile
+from training_session.protocol import PROFILES, ProfileConfig, SessionConfig, load_profile
 from training_session.timeline import SessionTimeline
 
 __all__ = ["ClosedLoopConfig", "ClosedLoop", "LearningEvent", "load_closed_loop_config", "to_stamp_s"]
@@ -54,6 +54,22 @@ class ClosedLoopConfig:
     session: SessionConfig
     profile: ProfileConfig
 
+    def by_node(self) -> dict[str, Config]:
+        """Each core's Config by the node whose parameters it is (NODES)."""
+        return {"orthosis_sim": self.sim, "phase_estimator": self.phase, "pi2aan_learner": self.learner,
+                "impedance_controller": self.impedance, "session_manager": self.session}
+
+
+#: the in-process loop's cores by the node whose parameters they are: (node, its parameter file, Config).
+#: Overrides name these nodes and their parameter-file keys, as a parameter file does.
+NODES: tuple[tuple[str, str, type[Config]], ...] = (
+    ("orthosis_sim", "orthosis_sim.yaml", SimConfig),
+    ("phase_estimator", "gait_phase.yaml", PhaseEstimatorConfig),
+    ("pi2aan_learner", "pi2aan.yaml", PI2AANConfig),
+    ("impedance_controller", "pi2aan.yaml", ImpedanceConfig),
+    ("session_manager", "session.yaml", SessionConfig),
+)
+
 
 def _known(path: Path, node: str, cls: type[Config]) -> dict:
     """The node's section of a parameter file, keeping only ``cls``'s fields (the file also holds
@@ -62,43 +78,57 @@ def _known(path: Path, node: str, cls: type[Config]) -> dict:
     return {k: v for k, v in load_params_file(path, node).items() if k in fields}
 
 
+def node_overrides(overrides: Mapping[str, Mapping[str, Any]] | None) -> dict[str, dict[str, Any]]:
+    """Overrides by node name, their keys as a parameter file's (nested mappings dotted:
+    ``{"session_manager": {"short": {"bsln_s": 30.0}}}`` is ``short.bsln_s``); a node the loop
+    does not run is refused."""
+    known = [n for n, _, _ in NODES]
+    out: dict[str, dict[str, Any]] = {}
+    for node, values in (overrides or {}).items():
+        if node not in known:
+            raise ConfigError(f"overrides for '{node}': no node of the closed loop; {did_you_mean(node, known)}")
+        out[node] = flatten(dict(values))
+    return out
+
+
 def load_closed_loop_config(config_dir: str | Path, profile: str | None = None, seed: int | None = None,
-                            overrides: dict[str, dict] | None = None) -> ClosedLoopConfig:
+                            overrides: Mapping[str, Mapping[str, Any]] | None = None) -> ClosedLoopConfig:
     """The configuration the graph would run with ``./run_session.sh --profile P --seed S``.
 
-    ``seed`` is the learner's (the simulator's seed is ClosedLoop's ``seed``)."""
+    ``seed`` is the learner's (the simulator's seed is ClosedLoop's ``seed``); ``overrides``: node
+    name → parameters, on top of the node's parameter file (:func:`node_overrides`)."""
     d = Path(config_dir)
-    over = overrides or {}
-    sim = _known(d / "orthosis_sim.yaml", "orthosis_sim", SimConfig)
-    phase = _known(d / "gait_phase.yaml", "phase_estimator", PhaseEstimatorConfig)
-    learner = _known(d / "pi2aan.yaml", "pi2aan_learner", PI2AANConfig)
-    if seed is not None:
-        learner["seed"] = seed
-    imp = _known(d / "pi2aan.yaml", "impedance_controller", ImpedanceConfig)
-    sess = _known(d / "session.yaml", "session_manager", SessionConfig)
-    if profile is not None:
-        sess["profile"] = profile
-    sess.update(over.get("session", {}))
-    scfg = SessionConfig.from_mapping(sess)
-    prof = load_profile(d / "session.yaml", scfg.profile)
-    if over.get("profile"):
-        prof = prof.replace(**over["profile"])
-    def made(cls: type[Config], values: dict, file: str, node: str, key: str) -> Any:
-        """The section's Config; a bad value names the file and the node (and the command's values)."""
+    over = node_overrides(overrides)
+
+    def made(node: str, file: str, cls: type[Config], values: dict) -> Any:
+        """The node's Config; a bad value names the file and the node (and the command's values)."""
+        mine = {k: v for k, v in over.get(node, {}).items() if k.partition(".")[0] not in PROFILES}
         try:
-            return cls.from_mapping({**values, **over.get(key, {})})
+            return cls.from_mapping({**values, **mine})
         except ConfigError as exc:
-            also = " (or the command's values for it)" if over.get(key) else ""
+            also = " (or the command's values for it)" if mine else ""
             raise ConfigError(f"{d / file} ({node}){also}: {exc}") from None
 
-    return ClosedLoopConfig(
-        sim=made(SimConfig, sim, "orthosis_sim.yaml", "orthosis_sim", "sim"),
-        phase=made(PhaseEstimatorConfig, phase, "gait_phase.yaml", "phase_estimator", "phase"),
-        learner=made(PI2AANConfig, learner, "pi2aan.yaml", "pi2aan_learner", "learner"),
-        impedance=made(ImpedanceConfig, imp, "pi2aan.yaml", "impedance_controller", "impedance"),
-        session=scfg,
-        profile=prof,
-    )
+    cfgs: dict[str, Any] = {}
+    for node, file, cls in NODES:
+        values = _known(d / file, node, cls)
+        if node == "pi2aan_learner" and seed is not None:
+            values["seed"] = seed
+        if node == "session_manager" and profile is not None:
+            values["profile"] = profile
+        cfgs[node] = made(node, file, cls, values)
+    name = cfgs["session_manager"].profile
+    prof = load_profile(d / "session.yaml", name)
+    changes = {k.removeprefix(f"{name}."): v for k, v in over.get("session_manager", {}).items()
+               if k.startswith(f"{name}.")}
+    if changes:
+        try:
+            prof = ProfileConfig.from_mapping({**prof.to_dict(), **changes})
+        except ConfigError as exc:
+            raise ConfigError(f"{d / 'session.yaml'} (session_manager.{name}) (or the command's values for it): "
+                              f"{exc}") from None
+    return ClosedLoopConfig(sim=cfgs["orthosis_sim"], phase=cfgs["phase_estimator"], learner=cfgs["pi2aan_learner"],
+                            impedance=cfgs["impedance_controller"], session=cfgs["session_manager"], profile=prof)
 
 
 @dataclass(frozen=True)

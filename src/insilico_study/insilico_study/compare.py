@@ -27,14 +27,14 @@ from .study import ROOT_CONFIG, add_engine_arguments, check_out, engine_spec, ru
 __all__ = ["LEARNERS", "EXTENSIONS", "LEARNER_SETS", "compare_learners", "compare_main"]
 
 #: the learners compared on the same subjects and seeds: (name, learner, configuration changes by
-#: section: "learner", "impedance", ...). The fixed landscapes' g are this project's choices: 0.2 /deg
+#: node, as in a parameter file: "pi2aan_learner", ...). The fixed landscapes' g are this project's choices: 0.2 /deg
 #: is the stiffest field that keeps the phase estimate about as sound as walking unassisted
 #: (docs/study.md, "The comparison": at 0.3 and 0.4 /deg twice as many samples are off by more than
 #: 5 % of the cycle), 0.1 /deg a soft one.
 LEARNERS: tuple[tuple[str, str, dict[str, dict]], ...] = (
     ("none", "none", {}),
-    ("fixed-stiff", "fixed", {"learner": {"fixed_g": 0.2}}),
-    ("fixed-soft", "fixed", {"learner": {"fixed_g": 0.1}}),
+    ("fixed-stiff", "fixed", {"pi2aan_learner": {"fixed_g": 0.2}}),
+    ("fixed-soft", "fixed", {"pi2aan_learner": {"fixed_g": 0.1}}),
     ("ilc", "ilc", {}),
     ("stride-level", "stride_level", {}),
     ("pi2aan", "pi2aan", {}),
@@ -44,10 +44,10 @@ LEARNERS: tuple[tuple[str, str, dict[str, dict]], ...] = (
 #: each switched on alone, then the two learner extensions together
 EXTENSIONS: tuple[tuple[str, str, dict[str, dict]], ...] = (
     ("pi2aan", "pi2aan", {}),
-    ("pi2aan-cma", "pi2aan", {"learner": {"exploration": "cma"}}),
-    ("pi2aan-adaptive-bounds", "pi2aan", {"learner": {"error_bounds": "adaptive"}}),
-    ("pi2aan-cma-adaptive", "pi2aan", {"learner": {"exploration": "cma", "error_bounds": "adaptive"}}),
-    ("pi2aan-enhance", "pi2aan", {"impedance": {"field": "enhance"}}),
+    ("pi2aan-cma", "pi2aan", {"pi2aan_learner": {"exploration": "cma"}}),
+    ("pi2aan-adaptive-bounds", "pi2aan", {"pi2aan_learner": {"error_bounds": "adaptive"}}),
+    ("pi2aan-cma-adaptive", "pi2aan", {"pi2aan_learner": {"exploration": "cma", "error_bounds": "adaptive"}}),
+    ("pi2aan-enhance", "pi2aan", {"impedance_controller": {"field": "enhance"}}),
 )
 
 LEARNER_SETS = {"paper": LEARNERS, "extensions": EXTENSIONS}

@@ -198,7 +198,7 @@ def decompose(config_dir: str | Path = ROOT_CONFIG, profile: str = "paper", seed
     ``{condition: {frame: [[J of subject, ...], ...]}}``, and ``"lag"``: each estimator's mean lag per
     subject (% of the cycle)."""
     over = {k: dict(v) for k, v in (overrides or {}).items()}
-    over.setdefault("learner", {}).update(learner="fixed", fixed_g=0.0)
+    over.setdefault("pi2aan_learner", {}).update(learner="fixed", fixed_g=0.0)
     cfg = load_closed_loop_config(config_dir, profile, seed, overrides=over)
     out: dict[str, dict[str, list]] = {}
 

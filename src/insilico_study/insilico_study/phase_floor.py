@@ -50,7 +50,7 @@ def measure_phase_floor(config_dir: str | Path = ROOT_CONFIG, profile: str = "sh
                         until: float | None = None) -> PhaseFloor:
     """Run subject ``subject_index`` of the population of ``seed`` and measure the phase floor."""
     over = {k: dict(v) for k, v in (overrides or {}).items()}
-    over.setdefault("sim", {}).update(subject_index=subject_index, population_seed=seed)
+    over.setdefault("orthosis_sim", {}).update(subject_index=subject_index, population_seed=seed)
     cfg = load_closed_loop_config(config_dir, profile, seed + subject_index, overrides=over)
     dphi: list[float] = []
     ref_hat: list[float] = []

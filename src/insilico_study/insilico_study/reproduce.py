@@ -55,13 +55,13 @@ READINGS: tuple[tuple[str, dict[str, str]], ...] = (
     ("dead-banded error, σ² per update", {"cost_error": "deadband", "sigma_decay": "update"}),
 )
 
-#: one reading changed at a time from the configured ones (notes 18, 19): (name, overrides by section)
+#: one reading changed at a time from the configured ones (notes 18, 19): (name, overrides by node)
 VARIATIONS: tuple[tuple[str, dict[str, dict[str, str]]], ...] = (
-    ("J (13) in real time", {"learner": {"epoch_cost_frame": "real_time"}}),
+    ("J (13) in real time", {"pi2aan_learner": {"epoch_cost_frame": "real_time"}}),
     ("(7) and (13) in real time",
-     {"learner": {"segment_cost_frame": "real_time", "epoch_cost_frame": "real_time"}}),
-    ("phase from the oscillator (the paper)", {"phase": {"phase_source": "oscillator"}}),
-    ("phase from heel-strike timing alone", {"phase": {"phase_source": "heel_strike"}}),
+     {"pi2aan_learner": {"segment_cost_frame": "real_time", "epoch_cost_frame": "real_time"}}),
+    ("phase from the oscillator (the paper)", {"phase_estimator": {"phase_source": "oscillator"}}),
+    ("phase from heel-strike timing alone", {"phase_estimator": {"phase_source": "heel_strike"}}),
 )
 
 FINDINGS: tuple[str, ...] = (
@@ -141,12 +141,12 @@ def _t_windows(config_dir: str | Path, profile: str,
 
 def runs(readings: tuple[tuple[str, dict[str, str]], ...] = READINGS,
          variations: tuple[tuple[str, dict[str, dict[str, str]]], ...] = VARIATIONS) -> list[tuple[str, dict, str]]:
-    """The studies of the matrix: (name, overrides by section, output folder)."""
+    """The studies of the matrix: (name, overrides by node, output folder)."""
     out: list[tuple[str, dict, str]] = [
-        (name, {"learner": dict(changes)}, f"reading_{i}") for i, (name, changes) in enumerate(readings, 1)]
+        (name, {"pi2aan_learner": dict(changes)}, f"reading_{i}") for i, (name, changes) in enumerate(readings, 1)]
     out += [(name, {k: dict(v) for k, v in over.items()}, f"variation_{i}")
             for i, (name, over) in enumerate(variations, 1)]
-    out.append(("non-learner population, configured readings", {"sim": {"population_kind": "non-learner"}},
+    out.append(("non-learner population, configured readings", {"orthosis_sim": {"population_kind": "non-learner"}},
                 "non_learner"))
     return out
 

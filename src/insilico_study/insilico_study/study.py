@@ -174,8 +174,8 @@ def _load_done(job: SubjectJob) -> dict[str, Any] | None:
 def job_config(job: SubjectJob) -> Any:
     """The subject's closed-loop configuration (ConfigError naming the parameter if it is bad)."""
     over = {k: dict(v) for k, v in (job.overrides or {}).items()}
-    over.setdefault("learner", {})["learner"] = job.learner
-    over.setdefault("sim", {}).update(subject_index=job.subject_index, population_seed=job.seed)
+    over.setdefault("pi2aan_learner", {})["learner"] = job.learner
+    over.setdefault("orthosis_sim", {}).update(subject_index=job.subject_index, population_seed=job.seed)
     return load_closed_loop_config(job.config_dir, job.profile, job.seed + job.subject_index, overrides=over)
 
 
@@ -504,7 +504,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
     check_out(ap, a.out)
-    over = {"sim": {"population_kind": a.population}}
+    over = {"orthosis_sim": {"population_kind": a.population}}
 
     def body() -> None:
         with make_engine(engine_spec(a)) as eng:

@@ -3,12 +3,12 @@
 Each point of the design is a study (its own subjects, seeds and bags, insilico_study.study) with
 some parameters fixed:
 
-- ``person.NAME`` — a field of the simulated person (orthosis_sim.human.Subject), set for every
-  subject after the population draw (SimConfig ``person_set``), so the other parameters still vary
-  between subjects as drawn;
-- ``controller.NAME`` — a parameter of the PI²-AAN learner (PI2AANConfig) or of the impedance
-  controller (ImpedanceConfig);
-- ``sim.NAME``, ``phase.NAME`` — the simulator's and the phase estimator's parameters.
+- ``NODE.KEY`` — a parameter of one of the in-process loop's nodes, named as in its parameter file
+  (``pi2aan_learner.sigma``, ``impedance_controller.tau_max_nm``, ``orthosis_sim.event_jitter_s``,
+  ``phase_estimator.phase_source``; insilico_study.closed_loop.NODES);
+- ``person.NAME`` — a field of the simulated person (orthosis_sim.subject.Subject), set for every
+  subject after the population draw (orthosis_sim's ``person_set``), so the other parameters still
+  vary between subjects as drawn.
 
 ``--vary NAME=LO:HI`` spans a range (``LO:HI:log`` logarithmically), ``--vary NAME=A,B,C`` takes
 the listed values. With ``--samples N`` the ranges are sampled by a Latin hypercube of N points
@@ -22,7 +22,7 @@ each T session and its slope over the sessions (B2), how many subjects reached c
 PT − BSLN of the RMS error, and the mean |τ| of the T sessions; and sensitivity.png/.svg: where in
 the parameter space the hierarchy reaches compliance and where it stays in intervention.
 
-    pi2aan-sweep --vary person.torque_perception_nm=0.05:1.0 --vary controller.sigma=0.01:0.1 \
+    pi2aan-sweep --vary person.torque_perception_nm=0.05:1.0 --vary pi2aan_learner.sigma=0.01:0.1 \
         --samples 64 --subjects 10 --out results/sweep
 """
 
@@ -38,10 +38,9 @@ from typing import Any
 
 import numpy as np
 
-from gait_phase.config import PhaseEstimatorConfig
-from orthosis_sim.config import PERSON_FIELDS, SimConfig
-from pi2aan_controller.config import ImpedanceConfig, PI2AANConfig
+from orthosis_sim.config import PERSON_FIELDS
 
+from .closed_loop import NODES
 from .engine import Engine, EngineSpec, make_engine
 from .reproduce import FINDINGS, T_LABELS, _t_windows, findings
 from .study import (
@@ -57,12 +56,8 @@ from .study import (
 
 __all__ = ["Vary", "parse_vary", "design", "point_overrides", "finding_row", "run_sweep", "main"]
 
-#: the prefixes of --vary names and the configuration sections they reach
-SECTIONS: dict[str, tuple[tuple[str, type], ...]] = {
-    "controller": (("learner", PI2AANConfig), ("impedance", ImpedanceConfig)),
-    "sim": (("sim", SimConfig),),
-    "phase": (("phase", PhaseEstimatorConfig),),
-}
+#: the nodes a --vary name may start with, and their Configs (the in-process loop's, by node name)
+SECTIONS: dict[str, type] = {node: cls for node, _, cls in NODES if node != "session_manager"}
 
 
 @dataclass(frozen=True)
@@ -95,7 +90,7 @@ def _number(text: str, name: str) -> Any:
             pass
     if t.lower() in ("true", "false"):
         return t.lower() == "true"
-    return t  # a string parameter (e.g. controller.cost_error=raw,deadband); checked by its config
+    return t  # a string parameter (e.g. pi2aan_learner.cost_error=raw,deadband); checked by its config
 
 
 def _check_name(name: str) -> None:
@@ -105,9 +100,10 @@ def _check_name(name: str) -> None:
     if prefix == "person":
         known: tuple[str, ...] = PERSON_FIELDS
     elif prefix in SECTIONS:
-        known = tuple(f.name for _, cls in SECTIONS[prefix] for f in fields(cls))
+        known = tuple(f.name for f in fields(SECTIONS[prefix]))
     else:
-        raise ValueError(f"--vary {name}: expected a name person.X, controller.X, sim.X or phase.X")
+        raise ValueError(f"--vary {name}: expected a name person.X or NODE.X with NODE one of "
+                         f"{', '.join(SECTIONS)}")
     if field not in known:
         close = difflib.get_close_matches(field, known, n=1)
         hint = f" (did you mean '{prefix}.{close[0]}'?)" if close else ""
@@ -115,7 +111,7 @@ def _check_name(name: str) -> None:
 
 
 def parse_vary(text: str) -> Vary:
-    """``person.x=0.1:1`` / ``person.x=0.1:1:log`` / ``controller.y=a,b``."""
+    """``person.x=0.1:1`` / ``person.x=0.1:1:log`` / ``pi2aan_learner.y=a,b``."""
     name, sep, spec = text.partition("=")
     name = name.strip()
     if not sep or not spec.strip():
@@ -169,12 +165,9 @@ def point_overrides(point: dict[str, Any], base: dict[str, dict] | None = None) 
         if prefix == "person":
             person.append(f"{field}={value!r}")
             continue
-        for section, cls in SECTIONS[prefix]:
-            if field in {f.name for f in fields(cls)}:
-                over.setdefault(section, {})[field] = value
-                break
+        over.setdefault(prefix, {})[field] = value
     if person:
-        over.setdefault("sim", {})["person_set"] = ",".join(person)
+        over.setdefault("orthosis_sim", {})["person_set"] = ",".join(person)
     return over
 
 
@@ -319,7 +312,8 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = ArgumentParser(prog="pi2aan-sweep", description=__doc__.split("\n")[0])
     ap.add_argument("--vary", action="append", default=[], metavar="NAME=SPEC",
-                    help="a varied parameter: person.X / controller.X / sim.X / phase.X = LO:HI, LO:HI:log or A,B,C "
+                    help="a varied parameter: person.X or NODE.X (a key of the node's parameter file, e.g. "
+                    "pi2aan_learner.sigma) = LO:HI, LO:HI:log or A,B,C "
                     "(repeat for several)")
     ap.add_argument("--samples", type=int, default=None,
                     help="points of a Latin hypercube over the ranges (default: a grid of --levels per range)")
