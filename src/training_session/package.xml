@@ -9,6 +9,7 @@
 
   <exec_depend>gait_common</exec_depend>
   <exec_depend>pi2aan_controller</exec_depend>
+  <exec_depend>orthosis_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>

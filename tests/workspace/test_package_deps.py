@@ -26,7 +26,7 @@ ROSDEP = {
     "opensourceleg": "python3-opensourceleg-pip",
 }
 ROS = {"rclpy", "std_msgs", "sensor_msgs", "diagnostic_msgs", "std_srvs", "rosgraph_msgs", "builtin_interfaces",
-       "rcl_interfaces"}
+       "rcl_interfaces", "ament_index_python"}
 #: imported only where present, with a message saying what to install (not a dependency)
 OPTIONAL = {"lz4", "mypy", "mypyc"}
 
