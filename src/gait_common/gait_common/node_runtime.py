@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .config import Config, ConfigError, misspelt_section
-from .params import ParamsFile, did_you_mean, read_params_file
+from .params import ParamsFile, did_you_mean, read_params_file, ros_arguments
 from .realtime import RT_PRIORITY_ENV, apply_rt_priority
 
 C = TypeVar("C", bound=Config)
@@ -148,28 +148,6 @@ def wants_help(argv: list[str]) -> bool:
     return any(a in ("-h", "--help") for a in own)
 
 
-def ros_arguments(argv: list[str]) -> tuple[list[str], list[str]]:
-    """The ``--params-file`` files and the ``-p``/``--param`` names of the ROS arguments in ``argv``."""
-    files: list[str] = []
-    names: list[str] = []
-    in_ros = False
-    i = 0
-    while i < len(argv):
-        a = argv[i]
-        if a == "--ros-args":
-            in_ros = True
-        elif a == "--":
-            in_ros = False
-        elif in_ros and a == "--params-file" and i + 1 < len(argv):
-            files.append(argv[i + 1])
-            i += 1
-        elif in_ros and a in ("-p", "--param") and i + 1 < len(argv):
-            names.append(argv[i + 1].split(":=", 1)[0])
-            i += 1
-        i += 1
-    return files, names
-
-
 def check_declared(node: Node, files: list[ParamsFile], cli_names: list[str]) -> None:
     """Refuse a key of the node's own sections (or a ``-p`` name) that it did not declare.
 
@@ -211,8 +189,9 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
     if usage and wants_help(argv):
         print(usage)
         return 0
-    file_paths, cli_names = ros_arguments(argv)
     try:
+        file_paths, cli_values = ros_arguments(argv)
+        cli_names = list(cli_values)
         apply_rt_priority()
         files = [read_params_file(f) for f in file_paths]  # before rcl reads them (and tracebacks)
     except ConfigError as exc:

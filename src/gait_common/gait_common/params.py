@@ -42,6 +42,7 @@ __all__ = [
     "did_you_mean",
     "load_params_file",
     "read_params_file",
+    "ros_arguments",
 ]
 
 #: parameters every rclpy node declares itself
@@ -178,6 +179,39 @@ def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
         raise ConfigError(f"parameter file {path} has no section for node '{node_name}' "
                           f"(found: {', '.join(pf.sections)})")
     return pf.for_node(node_name)
+
+
+def ros_arguments(argv: Sequence[str]) -> tuple[list[str], dict[str, Any]]:
+    """The ``--params-file`` files and the ``-p``/``--param name:=value`` values (read as YAML, as rcl
+    reads them) of the ROS arguments in ``argv`` (after ``--ros-args``, up to ``--``).
+
+    The one reader of a node's ROS command line: the node runtime checks these before rclpy.init,
+    and the board emulator, a plain process, configures itself from them. ConfigError for a ``-p``
+    without ``:=``."""
+    files: list[str] = []
+    values: dict[str, Any] = {}
+    in_ros = False
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--ros-args":
+            in_ros = True
+        elif a == "--":
+            in_ros = False
+        elif in_ros and a == "--params-file" and i + 1 < len(argv):
+            files.append(argv[i + 1])
+            i += 1
+        elif in_ros and a in ("-p", "--param"):
+            name, sep, text = argv[i + 1].partition(":=") if i + 1 < len(argv) else ("", "", "")
+            if not sep:
+                raise ConfigError(f"{a}: expected name:=value")
+            try:
+                values[name] = yaml.safe_load(text)
+            except yaml.YAMLError:
+                values[name] = text
+            i += 1
+        i += 1
+    return files, values
 
 
 @dataclass(frozen=True)

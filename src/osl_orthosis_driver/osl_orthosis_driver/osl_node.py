@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from gait_common.config import ConfigError
-from gait_common.node_runtime import declare_config, ros_arguments, run_node
-from gait_common.params import NodeParams, read_params_file
+from gait_common.node_runtime import declare_config, run_node
+from gait_common.params import NodeParams, read_params_file, ros_arguments
 from safe_orthosis_driver.device_node import DeviceNode
 
 from .config import OslDriverConfig

@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 
 from gait_common.config import ConfigError
-from gait_common.params import NodeParams, load_params_file, read_params_file
+from gait_common.params import NodeParams, load_params_file, read_params_file, ros_arguments
 from gait_common.realtime import apply_rt_priority
 
 from .config import EmulatorConfig
@@ -53,44 +53,33 @@ def _value(text: str) -> Any:
 
 
 def parse_args(argv: list[str]) -> EmulatorConfig:
-    """Build the EmulatorConfig from files and overrides; raises ConfigError naming the problem."""
-    files: list[str] = []
-    overrides: dict[str, Any] = {}
+    """Build the EmulatorConfig from files and overrides; raises ConfigError naming the problem.
+
+    The ROS arguments (``--ros-args --params-file F -p name:=value``) are read as a node's are
+    (gait_common.params.ros_arguments); before them, the emulator's own ``--name value`` options."""
+    own = argv[:argv.index("--ros-args")] if "--ros-args" in argv else list(argv)
+    files, overrides = ros_arguments(argv)
     names = set(EmulatorConfig.describe())
     i = 0
-    while i < len(argv):
-        a = argv[i]
-        if a == "--ros-args" or a == "--":
+    while i < len(own):
+        a = own[i]
+        if a == "--":
             i += 1
             continue
-        if a in ("--params-file",):
-            if i + 1 >= len(argv):
-                raise ConfigError("--params-file: expected a file name")
-            files.append(argv[i + 1])
+        if not a.startswith("--"):
+            raise ConfigError(f"unexpected argument '{a}' (see --help)")
+        key = a[2:].replace("-", "_")
+        if "=" in key:
+            key, v = key.split("=", 1)
+            i += 1
+        else:
+            if i + 1 >= len(own):
+                raise ConfigError(f"{a}: expected a value")
+            v = own[i + 1]
             i += 2
-            continue
-        if a in ("-p", "--param"):
-            if i + 1 >= len(argv) or ":=" not in argv[i + 1]:
-                raise ConfigError(f"{a}: expected name:=value")
-            k, v = argv[i + 1].split(":=", 1)
-            overrides[k] = _value(v)
-            i += 2
-            continue
-        if a.startswith("--"):
-            key = a[2:].replace("-", "_")
-            if "=" in key:
-                key, v = key.split("=", 1)
-                i += 1
-            else:
-                if i + 1 >= len(argv):
-                    raise ConfigError(f"{a}: expected a value")
-                v = argv[i + 1]
-                i += 2
-            if key not in names:
-                raise ConfigError(f"unknown option '--{key}'; board_emulator accepts: {', '.join(sorted(names))}")
-            overrides[key] = _value(v)
-            continue
-        raise ConfigError(f"unexpected argument '{a}' (see --help)")
+        if key not in names:
+            raise ConfigError(f"unknown option '--{key}'; board_emulator accepts: {', '.join(sorted(names))}")
+        overrides[key] = _value(v)
     values: dict[str, Any] = {}
     # Like a ROS 2 node: a parameter file without this node's section contributes nothing
     # (./run_session.sh adds a session overlay after config/driver.yaml); but at least one of
