@@ -8,10 +8,11 @@ names the file, the node and the key, with a "did you mean" for a misspelt key, 
 - :func:`gait_common.node_runtime.run_node` checks the files of its own command line before
   ``rclpy.init`` and, once the node exists, every key of its own sections against the
   parameters it declared (a node started on its own);
-- ``python -m gait_common.params`` (``./run_session.sh``'s preflight) checks every node's files
-  and the session overlay against each node's :class:`NodeParams` before any process starts,
-  values included (types, ranges, integers that fit ROS 2's int64), and cross-node limits such
-  as the controller's τ_max against the plant's torque limit (``--at-most``).
+- :func:`check_session` (``./run_session.sh``'s preflight, training_session.session_script; also
+  ``python -m gait_common.params`` for files of one's own) checks every node's files and the
+  session overlay against each node's :class:`NodeParams` before any process starts, values
+  included (types, ranges, integers that fit ROS 2's int64), and cross-node limits such as the
+  controller's τ_max against the plant's torque limit (``--at-most``).
 
 Keys of the ``/**`` section apply to every node that reads the file; there, a key is unknown
 only if no node reading the file declares it.
