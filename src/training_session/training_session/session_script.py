@@ -233,7 +233,7 @@ class _Parser(argparse.ArgumentParser):
 def _parser() -> argparse.ArgumentParser:
     ap = _Parser(prog=PROG, add_help=False)
     for opt, default, expected in (("--profile", "short", "short or paper"),
-                                   ("--seed", "1", "an integer in 0..2147483647"),
+                                   ("--seed", "1", f"an integer in 0..{SimNodeConfig.describe()['seed']['hi']}"),
                                    ("--plant", "sim", "sim, driver or osl"),
                                    ("--mode", "lockstep", "lockstep or realtime"),
                                    ("--rt-priority", "0", "0 (off) or a SCHED_FIFO priority 1..98"),
