@@ -64,3 +64,15 @@ def test_emulator_command_line_like_run_session(repo_root, tmp_path):
         parse_args(["--bogus", "1"])
     with pytest.raises(ConfigError, match="'loss' = 2.0"):
         parse_args(["--loss", "2.0"])
+
+
+def test_emulator_takes_its_files_as_a_plain_process_and_as_a_node(repo_root):
+    """``--params-file F --seed 4`` (a plain process) and ``--ros-args --params-file F -p seed:=5`` (as
+    run_session.sh starts it) read the same file; the ROS arguments come last and win."""
+    driver = str(repo_root / "config" / "driver.yaml")
+    plain = parse_args(["--params-file", driver, "--seed", "4"])
+    assert plain.seed == 4 and plain.board_port == 47012
+    both = parse_args(["--params-file", driver, "--seed", "4", "--ros-args", "-p", "seed:=5"])
+    assert both.seed == 5 and both.to_dict() == {**plain.to_dict(), "seed": 5}
+    with pytest.raises(ConfigError, match="-p: expected name:=value"):
+        parse_args(["--ros-args", "-p", "seed=5"])

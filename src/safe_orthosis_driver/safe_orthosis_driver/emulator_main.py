@@ -58,7 +58,9 @@ def parse_args(argv: list[str]) -> EmulatorConfig:
     The ROS arguments (``--ros-args --params-file F -p name:=value``) are read as a node's are
     (gait_common.params.ros_arguments); before them, the emulator's own ``--name value`` options."""
     own = argv[:argv.index("--ros-args")] if "--ros-args" in argv else list(argv)
-    files, overrides = ros_arguments(argv)
+    ros_files, ros_values = ros_arguments(argv)
+    files: list[str] = []
+    overrides: dict[str, Any] = {}
     names = set(EmulatorConfig.describe())
     i = 0
     while i < len(own):
@@ -68,6 +70,12 @@ def parse_args(argv: list[str]) -> EmulatorConfig:
             continue
         if not a.startswith("--"):
             raise ConfigError(f"unexpected argument '{a}' (see --help)")
+        if a == "--params-file":  # a plain process: its files also without --ros-args
+            if i + 1 >= len(own):
+                raise ConfigError("--params-file: expected a file name")
+            files.append(own[i + 1])
+            i += 2
+            continue
         key = a[2:].replace("-", "_")
         if "=" in key:
             key, v = key.split("=", 1)
@@ -80,6 +88,8 @@ def parse_args(argv: list[str]) -> EmulatorConfig:
         if key not in names:
             raise ConfigError(f"unknown option '--{key}'; board_emulator accepts: {', '.join(sorted(names))}")
         overrides[key] = _value(v)
+    files += ros_files      # in command-line order: the ROS arguments come last, and win
+    overrides.update(ros_values)
     values: dict[str, Any] = {}
     # Like a ROS 2 node: a parameter file without this node's section contributes nothing
     # (./run_session.sh adds a session overlay after config/driver.yaml); but at least one of
