@@ -23,19 +23,18 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import sys
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar, TypeVar
 
-import yaml
-
 __all__ = [
     "Config",
     "ConfigError",
     "param",
-    "load_params_file",
     "did_you_mean",
+    "default_config_dir",
 ]
 
 
@@ -199,6 +198,8 @@ class Config:
     @classmethod
     def from_params_file(cls: type[C], path: str | Path, node_name: str | None = None) -> C:
         """Read the ``node_name: ros__parameters:`` section of a ROS 2 parameter file."""
+        from .params import load_params_file  # the one reader of parameter files, built on this module
+
         node = node_name or cls.node_name
         section = load_params_file(path, node)
         return cls.from_mapping(section, source=f"{path} ({node})")
@@ -209,6 +210,12 @@ class Config:
 
     def to_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def part(self, cls: type[C]) -> C:
+        """The ``cls`` this configuration holds: its fields of that class (a node's Config is made of
+        the cores' Configs, e.g. SimNodeConfig of SimConfig and StepperConfig)."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in self.to_dict().items() if k in names})
 
     @classmethod
     def describe(cls) -> dict[str, dict[str, Any]]:
@@ -231,42 +238,22 @@ def misspelt_section(sections: Iterable[str], node_name: str) -> str | None:
     return None
 
 
-def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
-    """The parameters of one node in a ROS 2 parameter file.
+def default_config_dir(package: str, module_file: str | Path) -> Path:
+    """Where a command finds the workspace's parameter files when not given ``--config``.
 
-    Accepts the node name with or without a leading slash and the ``/**`` wildcard
-    section, as ``--params-file`` does; values from ``/**`` are overridden by the
-    node's own section.
+    A module run from a checkout (``<ws>/src/<package>/<package>/x.py``, an editable or symlinked
+    install) reads the checkout's ``config/``, the files a user edits; an installed package (colcon,
+    ament) reads its share folder, ``share/<package>/config``. Neither found: the share folder's
+    path, which the command then names as missing (pass ``--config``).
     """
-    path = Path(path)
+    here = Path(module_file).resolve()
+    if len(here.parents) > 3 and here.parents[2].name == "src":
+        checkout = here.parents[3] / "config"
+        if checkout.is_dir():
+            return checkout
     try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"parameter file {path} does not exist") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"parameter file {path} is not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"parameter file {path}: expected a mapping of node names to 'ros__parameters'")
-    typo = misspelt_section(data, node_name)
-    if typo is not None:
-        raise ConfigError(f"parameter file {path}: section '{typo}' names no node; did you mean "
-                          f"'{node_name.lstrip('/')}'?")
-    merged: dict[str, Any] = {}
-    found = False
-    for key in ("/**", node_name.lstrip("/"), "/" + node_name.lstrip("/")):
-        section = data.get(key)
-        if section is None:
-            continue
-        if not isinstance(section, dict) or "ros__parameters" not in section:
-            raise ConfigError(f"parameter file {path}: section '{key}' has no 'ros__parameters'")
-        params = section["ros__parameters"] or {}
-        if not isinstance(params, dict):
-            raise ConfigError(f"parameter file {path}: '{key}.ros__parameters' must be a mapping")
-        merged.update(params)
-        found = found or key != "/**"
-    if not found:
-        raise ConfigError(
-            f"parameter file {path} has no section for node '{node_name}' "
-            f"(found: {', '.join(map(str, data))})"
-        )
-    return merged
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory(package)) / "config"
+    except (ImportError, LookupError, OSError, ValueError):  # not installed with ament, or no AMENT_PREFIX_PATH
+        return Path(sys.prefix) / "share" / package / "config"

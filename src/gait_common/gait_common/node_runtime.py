@@ -21,9 +21,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from .config import Config, ConfigError, misspelt_section
-from .params import ParamsFile, did_you_mean, read_params_file
+from .params import ParamsFile, did_you_mean, read_params_file, ros_arguments
 from .realtime import RT_PRIORITY_ENV, apply_rt_priority
 
 C = TypeVar("C", bound=Config)
@@ -53,6 +54,19 @@ def _descriptor(name: str, meta: dict[str, Any]) -> ParameterDescriptor:
     return desc
 
 
+def _ros_default(meta: dict[str, Any]) -> Any:
+    """A field's default as rclpy declares it: a list for a tuple; for an empty one, the array's type
+    (rclpy cannot tell the type of ``[]``, and a file's ``[a, b]`` would then be refused)."""
+    default = meta["default"]
+    if not isinstance(default, tuple):
+        return default
+    if default:
+        return list(default)
+    tname = meta["type"]
+    return (Parameter.Type.STRING_ARRAY if "str" in tname else Parameter.Type.INTEGER_ARRAY if "int" in tname
+            else Parameter.Type.DOUBLE_ARRAY)
+
+
 def declare_config(node: Node, cls: type[C], prefix: str = "", **fixed: Any) -> C:
     """Declare every field of ``cls`` as a parameter of ``node`` and return the validated Config.
 
@@ -66,9 +80,7 @@ def declare_config(node: Node, cls: type[C], prefix: str = "", **fixed: Any) -> 
     for name, meta in cls.describe().items():
         if name in fixed:
             continue
-        default = meta["default"]
-        if isinstance(default, tuple):
-            default = list(default)
+        default = _ros_default(meta)
         try:
             param = node.declare_parameter(prefix + name, default, _descriptor(prefix + name, meta))
         except Exception as exc:  # type mismatch between the file and the default
@@ -79,6 +91,8 @@ def declare_config(node: Node, cls: type[C], prefix: str = "", **fixed: Any) -> 
                 f"expected {meta['type']} {meta['range_text']}"
             ) from None
         value = param.value
+        if value is None:  # an empty list, declared by its type only and not set
+            value = ()
         if isinstance(value, list) or type(value).__name__ == "array":
             value = list(value)
         values[name] = value
@@ -134,28 +148,6 @@ def wants_help(argv: list[str]) -> bool:
     return any(a in ("-h", "--help") for a in own)
 
 
-def ros_arguments(argv: list[str]) -> tuple[list[str], list[str]]:
-    """The ``--params-file`` files and the ``-p``/``--param`` names of the ROS arguments in ``argv``."""
-    files: list[str] = []
-    names: list[str] = []
-    in_ros = False
-    i = 0
-    while i < len(argv):
-        a = argv[i]
-        if a == "--ros-args":
-            in_ros = True
-        elif a == "--":
-            in_ros = False
-        elif in_ros and a == "--params-file" and i + 1 < len(argv):
-            files.append(argv[i + 1])
-            i += 1
-        elif in_ros and a in ("-p", "--param") and i + 1 < len(argv):
-            names.append(argv[i + 1].split(":=", 1)[0])
-            i += 1
-        i += 1
-    return files, names
-
-
 def check_declared(node: Node, files: list[ParamsFile], cli_names: list[str]) -> None:
     """Refuse a key of the node's own sections (or a ``-p`` name) that it did not declare.
 
@@ -197,8 +189,9 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
     if usage and wants_help(argv):
         print(usage)
         return 0
-    file_paths, cli_names = ros_arguments(argv)
     try:
+        file_paths, cli_values = ros_arguments(argv)
+        cli_names = list(cli_values)
         apply_rt_priority()
         files = [read_params_file(f) for f in file_paths]  # before rcl reads them (and tracebacks)
     except ConfigError as exc:

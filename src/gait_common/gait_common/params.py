@@ -8,10 +8,11 @@ names the file, the node and the key, with a "did you mean" for a misspelt key, 
 - :func:`gait_common.node_runtime.run_node` checks the files of its own command line before
   ``rclpy.init`` and, once the node exists, every key of its own sections against the
   parameters it declared (a node started on its own);
-- ``python -m gait_common.params`` (``./run_session.sh``'s preflight) checks every node's files
-  and the session overlay against each node's :class:`NodeParams` before any process starts,
-  values included (types, ranges, integers that fit ROS 2's int64), and cross-node limits such
-  as the controller's τ_max against the plant's torque limit (``--at-most``).
+- :func:`check_session` (``./run_session.sh``'s preflight, training_session.session_script; also
+  ``python -m gait_common.params`` for files of one's own) checks every node's files and the
+  session overlay against each node's :class:`NodeParams` before any process starts, values
+  included (types, ranges, integers that fit ROS 2's int64), and cross-node limits such as the
+  controller's τ_max against the plant's torque limit (``--at-most``).
 
 Keys of the ``/**`` section apply to every node that reads the file; there, a key is unknown
 only if no node reading the file declares it.
@@ -31,15 +32,18 @@ from typing import Any
 
 import yaml
 
-from .config import Config, ConfigError, did_you_mean
+from .config import Config, ConfigError, did_you_mean, misspelt_section
 
 __all__ = [
     "BUILTIN_PARAMETERS",
     "NodeParams",
     "ParamsFile",
     "check_session",
+    "flatten",
     "did_you_mean",
+    "load_params_file",
     "read_params_file",
+    "ros_arguments",
 ]
 
 #: parameters every rclpy node declares itself
@@ -48,13 +52,13 @@ INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 WILDCARD = "/**"
 
 
-def _flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+def flatten(values: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """Nested mappings become dotted names, as rcl reads them (``paper: {bsln_s: 1.0}`` → ``paper.bsln_s``)."""
     out: dict[str, Any] = {}
     for k, v in values.items():
         name = f"{prefix}{k}"
         if isinstance(v, dict):
-            out.update(_flatten(v, name + "."))
+            out.update(flatten(v, name + "."))
         else:
             out[name] = v
     return out
@@ -154,11 +158,61 @@ def read_params_file(path: str | Path) -> ParamsFile:
         if not isinstance(params, dict):
             raise ConfigError(f"{p}: '{key}.ros__parameters' is a {type(params).__name__}; expected a mapping "
                               "of parameter names to values")
-        flat = _flatten(params)
+        flat = flatten(params)
         for name, value in flat.items():
             _check_value(f"{p} ({node})", name, value)
         sections.setdefault(node, {}).update(flat)
     return ParamsFile(p, sections)
+
+
+def load_params_file(path: str | Path, node_name: str) -> dict[str, Any]:
+    """The parameters one node reads from a parameter file, as ``--params-file`` gives them: the
+    ``/**`` sections overridden by the node's own (nested names dotted: ``short.bsln_s``).
+
+    Raises ConfigError for a bad file, for a file without a section for the node, and for a section
+    named almost like it (``phase_estimatr``: rcl would silently ignore it)."""
+    pf = read_params_file(path)
+    typo = misspelt_section(pf.sections, node_name)
+    if typo is not None:
+        raise ConfigError(f"parameter file {path}: section '{typo}' names no node; did you mean "
+                          f"'{node_name.lstrip('/')}'?")
+    if node_of(node_name) not in pf.nodes():
+        raise ConfigError(f"parameter file {path} has no section for node '{node_name}' "
+                          f"(found: {', '.join(pf.sections)})")
+    return pf.for_node(node_name)
+
+
+def ros_arguments(argv: Sequence[str]) -> tuple[list[str], dict[str, Any]]:
+    """The ``--params-file`` files and the ``-p``/``--param name:=value`` values (read as YAML, as rcl
+    reads them) of the ROS arguments in ``argv`` (after ``--ros-args``, up to ``--``).
+
+    The one reader of a node's ROS command line: the node runtime checks these before rclpy.init,
+    and the board emulator, a plain process, configures itself from them. ConfigError for a ``-p``
+    without ``:=``."""
+    files: list[str] = []
+    values: dict[str, Any] = {}
+    in_ros = False
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--ros-args":
+            in_ros = True
+        elif a == "--":
+            in_ros = False
+        elif in_ros and a == "--params-file" and i + 1 < len(argv):
+            files.append(argv[i + 1])
+            i += 1
+        elif in_ros and a in ("-p", "--param"):
+            name, sep, text = argv[i + 1].partition(":=") if i + 1 < len(argv) else ("", "", "")
+            if not sep:
+                raise ConfigError(f"{a}: expected name:=value")
+            try:
+                values[name] = yaml.safe_load(text)
+            except yaml.YAMLError:
+                values[name] = text
+            i += 1
+        i += 1
+    return files, values
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from gait_common.cli import ArgumentParser, writable_folder
-from gait_common.config import ConfigError
+from gait_common.config import ConfigError, default_config_dir
 from pi2aan_controller.registry import LEARNERS
 
 from .closed_loop import ClosedLoop, load_closed_loop_config
@@ -50,7 +50,8 @@ __all__ = ["SubjectJob", "StudyIncomplete", "StudyRun", "record_subject", "run_s
            "run_subjects", "finish_study", "run_study",
            "main", "add_engine_arguments", "check_out", "engine_spec", "run_command"]
 
-ROOT_CONFIG = Path(__file__).resolve().parents[3] / "config"
+#: the default --config: the checkout's config/, else the installed share/insilico_study/config
+ROOT_CONFIG = default_config_dir("insilico_study", __file__)
 JS_BLOCK = 2000  # joint states per block write: 20 s at 100 Hz
 
 
@@ -174,8 +175,8 @@ def _load_done(job: SubjectJob) -> dict[str, Any] | None:
 def job_config(job: SubjectJob) -> Any:
     """The subject's closed-loop configuration (ConfigError naming the parameter if it is bad)."""
     over = {k: dict(v) for k, v in (job.overrides or {}).items()}
-    over.setdefault("learner", {})["learner"] = job.learner
-    over.setdefault("sim", {}).update(subject_index=job.subject_index, population_seed=job.seed)
+    over.setdefault("pi2aan_learner", {})["learner"] = job.learner
+    over.setdefault("orthosis_sim", {}).update(subject_index=job.subject_index, population_seed=job.seed)
     return load_closed_loop_config(job.config_dir, job.profile, job.seed + job.subject_index, overrides=over)
 
 
@@ -509,7 +510,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.record == "strides" and (a.resume or (a.batch_size is not None and a.batch_size < 1)):
         ap.error("--record strides: expected no --resume (not supported) and a --batch-size >= 1")
     check_out(ap, a.out)
-    over = {"sim": {"population_kind": a.population}}
+    over = {"orthosis_sim": {"population_kind": a.population}}
 
     def body() -> None:
         with make_engine(engine_spec(a)) as eng:
