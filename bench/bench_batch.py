@@ -34,7 +34,8 @@ def configs(n: int, seed: int = 1):
     from insilico_study.closed_loop import load_closed_loop_config
 
     cfgs = [load_closed_loop_config(ROOT / "config", "short", seed + i,
-                                    overrides={"sim": {"subject_index": i, "population_seed": seed}}) for i in range(n)]
+                                    overrides={"orthosis_sim": {"subject_index": i, "population_seed": seed}})
+            for i in range(n)]
     return cfgs, [seed * 1000 + i for i in range(n)]
 
 

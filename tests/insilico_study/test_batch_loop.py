@@ -13,8 +13,9 @@ from insilico_study.closed_loop import ClosedLoop, load_closed_loop_config
 
 ROOT = Path(__file__).resolve().parents[2]
 #: a protocol of the short profile's shape, shortened: BSLN, two T sessions, two PT (about 2 min)
-TINY = {"profile": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2, pt_delays_s=(5.0, 15.0), pt_s=10.0,
-                        ramp_s=5.0, bsln_window_s=20.0, pt_window_s=8.0)}
+TINY = {"session_manager": {"short": dict(bsln_s=30.0, break_s=5.0, training_s=30.0, n_training=2,
+                                          pt_delays_s=(5.0, 15.0), pt_s=10.0, ramp_s=5.0, bsln_window_s=20.0,
+                                          pt_window_s=8.0)}}
 #: per sample: the sensors, the phase estimate, the command (what a bag records, and what makes it)
 FIELDS = ("angle", "velocity", "torque", "phi", "stride", "valid", "tau", "g", "theta_d", "true_angle")
 
@@ -25,8 +26,8 @@ def configs(learner: str, seed: int, n: int, extra: dict | None = None):
     for i in range(n):
         over = {**TINY, **(extra or {})}
         over = {k: dict(v) for k, v in over.items()}
-        over.setdefault("learner", {})["learner"] = learner
-        over.setdefault("sim", {}).update(subject_index=i, population_seed=seed)
+        over.setdefault("pi2aan_learner", {})["learner"] = learner
+        over.setdefault("orthosis_sim", {}).update(subject_index=i, population_seed=seed)
         out.append(load_closed_loop_config(ROOT / "config", "short", seed + i, overrides=over))
     return out, [seed * 1000 + i for i in range(n)]
 
@@ -115,17 +116,17 @@ def test_batch_equals_per_subject_loops_every_learner(learner):
 
 
 @pytest.mark.parametrize("section, values", [
-    ("phase", {"phase_source": "oscillator"}),
-    ("phase", {"phase_source": "heel_strike"}),
-    ("learner", {"segment_cost_frame": "real_time", "epoch_cost_frame": "real_time", "cost_error": "raw"}),
-    ("learner", {"epoch_cost_frame": "real_time"}),
-    ("sim", {"teaching_frame": "true_phase"}),
-    ("impedance", {"kernel_distance": "circular", "field": "enhance"}),
+    ("phase_estimator", {"phase_source": "oscillator"}),
+    ("phase_estimator", {"phase_source": "heel_strike"}),
+    ("pi2aan_learner", {"segment_cost_frame": "real_time", "epoch_cost_frame": "real_time", "cost_error": "raw"}),
+    ("pi2aan_learner", {"epoch_cost_frame": "real_time"}),
+    ("orthosis_sim", {"teaching_frame": "true_phase"}),
+    ("impedance_controller", {"kernel_distance": "circular", "field": "enhance"}),
 ])
 def test_batch_equals_per_subject_loops_every_reading(section, values):
     extra = {section: values}
     if "kernel_distance" in values:  # the learner and the field must share it
-        extra["learner"] = {"kernel_distance": values["kernel_distance"]}
+        extra["pi2aan_learner"] = {"kernel_distance": values["kernel_distance"]}
     cfgs, seeds = configs("pi2aan", 9, 2, extra)
     differ = assert_same(cfgs, seeds, UNTIL)
     if numpy_is_libm():
@@ -134,6 +135,6 @@ def test_batch_equals_per_subject_loops_every_reading(section, values):
 
 def test_batch_refuses_subjects_of_different_configurations():
     a, _ = configs("pi2aan", 1, 1)
-    b, _ = configs("pi2aan", 1, 1, {"phase": {"phase_source": "oscillator"}})
+    b, _ = configs("pi2aan", 1, 1, {"phase_estimator": {"phase_source": "oscillator"}})
     with pytest.raises(ValueError, match="subject 1's phase configuration differs"):
         BatchClosedLoop([a[0], b[0]], [1, 2])
