@@ -22,6 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from gait_common.contract import JOINT_STATES_TOPIC
+
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -64,7 +66,7 @@ def main() -> int:
         t_raw = time.perf_counter() - t
         assert n == n_msgs
         store = typestore()
-        conns = [c for c in r.connections if c.topic == "/orthosis/joint_states"]
+        conns = [c for c in r.connections if c.topic == JOINT_STATES_TOPIC]
         t = time.perf_counter()
         for c, _, data in r.messages(connections=conns):
             store.deserialize_cdr(data, c.msgtype)

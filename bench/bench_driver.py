@@ -29,6 +29,8 @@ import time
 from contextlib import ExitStack
 from pathlib import Path
 
+from gait_common.contract import DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, TORQUE_COMMAND_TOPIC
+
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 PERIOD_MS = 1000.0 / 400.0
@@ -128,7 +130,7 @@ def main() -> int:
     node = rclpy.create_node("bench_driver_controller")
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    pub = node.create_publisher(JointState, "/orthosis/torque_command", SAMPLE_QOS)
+    pub = node.create_publisher(JointState, TORQUE_COMMAND_TOPIC, SAMPLE_QOS)
     count = {"js": 0}
     diag: list = []
 
@@ -140,13 +142,13 @@ def main() -> int:
         cmd.effort = [1.0 if (count["js"] // 200) % 2 else -1.0]
         pub.publish(cmd)
 
-    node.create_subscription(JointState, "/orthosis/joint_states", on_js, SAMPLE_QOS)
+    node.create_subscription(JointState, JOINT_STATES_TOPIC, on_js, SAMPLE_QOS)
     def on_diag(m: DiagnosticArray) -> None:
         for s in m.status:
             if "orthosis_driver" in s.name:
                 diag.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, {kv.key: kv.value for kv in s.values}))
 
-    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, on_diag, 10)
     code = 0
     try:
         deadline = time.monotonic() + 30.0

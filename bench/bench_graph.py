@@ -30,6 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from gait_common.contract import DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, TORQUE_COMMAND_TOPIC
+
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -113,7 +115,7 @@ class Probe:
         self.node.create_subscription(JointState, b,
                                       lambda m: self.tb.setdefault(stamp_ns(m.header.stamp), time.perf_counter_ns()),
                                       SAMPLE_QOS)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diag, 10)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diag, 10)
         self.ex = SingleThreadedExecutor()
         self.ex.add_node(self.node)
 
@@ -151,7 +153,7 @@ def cpu_seconds(pid: int) -> float:
 def graph_realtime(rate: float, seconds: float, tmp: Path) -> tuple[list[float], dict, dict]:
     ov = overlay(tmp / f"ov{rate:.0f}.yaml", rate, False)
     procs = start_control_path(ov, tmp, "rt")
-    probe = Probe("/orthosis/joint_states", "/orthosis/torque_command")
+    probe = Probe(JOINT_STATES_TOPIC, TORQUE_COMMAND_TOPIC)
     names = ["phase_estimator", "impedance_controller", "orthosis_sim_node"]
     try:
         probe.spin_for(min(5.0, seconds / 4))  # discovery and start-up
@@ -256,7 +258,7 @@ def graph_lockstep(seconds_wall: float, tmp: Path) -> float:
     """Simulated seconds per wall second of sim + estimator + impedance in lock-step."""
     ov = overlay(tmp / "ovls.yaml", 100.0, True)
     procs = start_control_path(ov, tmp, "ls")
-    probe = Probe("/orthosis/joint_states", "/orthosis/torque_command")
+    probe = Probe(JOINT_STATES_TOPIC, TORQUE_COMMAND_TOPIC)
     try:
         deadline = time.monotonic() + 60
         while not probe.tb and time.monotonic() < deadline:

@@ -24,13 +24,24 @@ import tempfile
 import time
 from pathlib import Path
 
+from gait_common.contract import (
+    DIAGNOSTICS_TOPIC,
+    GAIN_TOPIC,
+    INTENDED_ANGLE_TOPIC,
+    JOINT_STATES_TOPIC,
+    PHASE_TOPIC,
+    REFERENCE_TOPIC,
+    TORQUE_COMMAND_TOPIC,
+    TRUE_PHASE_TOPIC,
+)
+
 STREAMS = [
-    ("/orthosis/joint_states", "ankle"),
-    ("/gait/phase", "gait_phase"),
-    ("/orthosis/torque_command", "ankle"),
-    ("/impedance/reference", "ankle"),
-    ("/sim/true_phase", "gait_phase"),
-    ("/sim/intended_angle", "ankle"),
+    (JOINT_STATES_TOPIC, "ankle"),
+    (PHASE_TOPIC, "gait_phase"),
+    (TORQUE_COMMAND_TOPIC, "ankle"),
+    (REFERENCE_TOPIC, "ankle"),
+    (TRUE_PHASE_TOPIC, "gait_phase"),
+    (INTENDED_ANGLE_TOPIC, "ankle"),
 ]
 
 
@@ -96,7 +107,7 @@ def _run_rate(node, pubs, gain, out: Path, name: str, rate_hz: float, seconds: f
     while time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.1)
         c = sum(v for k, v in counts_seen.items()
-                if k != "/diagnostics" and k.startswith(("/orthosis", "/gait", "/impedance", "/sim")))
+                if k != DIAGNOSTICS_TOPIC and k.startswith(("/orthosis", "/gait", "/impedance", "/sim")))
         if c >= sent:
             break
         if c != last:
@@ -106,7 +117,7 @@ def _run_rate(node, pubs, gain, out: Path, name: str, rate_hz: float, seconds: f
     _stop(rec)
     with open_bag(out / name) as r:
         counts = r.message_counts
-    got = sum(counts.get(t, 0) for t, _ in STREAMS) + counts.get("/impedance/gain", 0)
+    got = sum(counts.get(t, 0) for t, _ in STREAMS) + counts.get(GAIN_TOPIC, 0)
     return sent, got, cpu, len(list((out / name).glob("*.mcap"))), late, cpu_used
 
 
@@ -128,7 +139,7 @@ def main() -> int:
     node = rclpy.create_node("bench_recorder_pub")
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     pubs = [(node.create_publisher(JointState, t, qos), j) for t, j in STREAMS]
-    gain = node.create_publisher(Float64, "/impedance/gain", qos)
+    gain = node.create_publisher(Float64, GAIN_TOPIC, qos)
     from diagnostic_msgs.msg import DiagnosticArray
 
     counts_seen: dict[str, int] = {}
@@ -140,7 +151,7 @@ def main() -> int:
                     if kv.key.startswith("count "):
                         counts_seen[kv.key[6:]] = int(kv.value)
 
-    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 10)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, on_diag, 10)
     k = len(STREAMS) + 1
     rows = []
     for rate in [float(x) for x in args.rates.split(",") if x]:

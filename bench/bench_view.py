@@ -28,6 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from gait_common.contract import JOINT_STATES_TOPIC, TORQUE_COMMAND_TOPIC
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_graph import BIN, ROOT, Probe, cpu_seconds, overlay, pct, start, start_control_path, stop  # noqa: E402
 
@@ -108,7 +110,7 @@ def run(rate: float, seconds: float, rounds: int, tmp: Path) -> tuple[list[list[
                                                                       bool]:
     """Latencies (ms) of each phase without and with the view, the view's CPU (% of a core), browser used."""
     procs = start_control_path(overlay(tmp / "ov.yaml", rate, False), tmp, "view")
-    probe = Probe("/orthosis/joint_states", "/orthosis/torque_command")
+    probe = Probe(JOINT_STATES_TOPIC, TORQUE_COMMAND_TOPIC)
     without: list[list[float]] = []
     with_view: list[list[float]] = []
     cpu: list[float] = []

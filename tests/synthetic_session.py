@@ -17,7 +17,17 @@ from pathlib import Path
 
 import numpy as np
 
-from gait_common.topic_layouts import LANDSCAPE_TOPIC, TARGET_TOPIC, encode_landscape, encode_target
+from gait_common.contract import (
+    EPOCH_COST_TOPIC,
+    HEEL_STRIKE_TOPIC,
+    JOINT_STATES_TOPIC,
+    LANDSCAPE_TOPIC,
+    MODE_TOPIC,
+    PLAN_TOPIC,
+    STATE_TOPIC,
+    TARGET_TOPIC,
+)
+from gait_common.topic_layouts import encode_landscape, encode_target
 from session_bag.layout import multiarray_record, typestore
 from session_bag.writer import BagWriter
 from training_session.protocol import ProfileConfig, make_plan
@@ -113,12 +123,12 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
     ex, ex_off = _js_template(["gait_phase", "stride_index", "last_stride_valid"])
     expected: dict = {"plan": json.loads(plan.to_json()), "on_time_pct": {}, "g_max": {}}
     with BagWriter(path, split_seconds=split_seconds, fsync=False) as w:
-        w.add_topic("/session/plan", "std_msgs/msg/String", latched=True)
+        w.add_topic(PLAN_TOPIC, "std_msgs/msg/String", latched=True)
         w.add_topic(TARGET_TOPIC, "std_msgs/msg/Float64MultiArray", latched=True)
-        w.add_topic("/pi2aan/mode", "std_msgs/msg/String", latched=True)
-        w.write_msg("/session/plan", String(data=plan.to_json()), ns(t0))
+        w.add_topic(MODE_TOPIC, "std_msgs/msg/String", latched=True)
+        w.write_msg(PLAN_TOPIC, String(data=plan.to_json()), ns(t0))
         w.write_msg(TARGET_TOPIC, multiarray_record(encode_target(theta_d)), ns(t0))
-        w.write_msg("/session/state", String(data=plan.bouts[0].label), ns(t0))
+        w.write_msg(STATE_TOPIC, String(data=plan.bouts[0].label), ns(t0))
         dt = 1.0 / cfg.rate_hz
         for b in plan.bouts:
             if b.start >= cfg.stop_s:
@@ -126,7 +136,7 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
             if by_bout and b.walking and b.label != plan.bouts[0].label:
                 w.roll()
             if b.label != plan.bouts[0].label:
-                w.write_msg("/session/state", String(data=b.label), ns(b.start))
+                w.write_msg(STATE_TOPIC, String(data=b.label), ns(b.start))
             if not b.walking:
                 continue
             c = cfg.c(b.label)
@@ -134,7 +144,7 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
             k_t = int(b.label[2:]) - 1 if is_t else -1
             t_switch = b.start + cfg.on_fraction[k_t] * (b.end - b.start) if is_t else None
             if is_t:
-                w.write_msg("/pi2aan/mode", String(data="intervention"), ns(b.start))
+                w.write_msg(MODE_TOPIC, String(data="intervention"), ns(b.start))
             switched = False
             g_best: list[float] | None = None
             hs = b.start
@@ -143,11 +153,11 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
                 i_stride += 1
                 d = cfg.stride_s * (2.5 if i_stride % cfg.long_stride_every == 0 else 1.0)
                 end = min(hs + d, b.end, cfg.stop_s)
-                w.write_msg("/orthosis/heel_strike",
+                w.write_msg(HEEL_STRIKE_TOPIC,
                             Header(stamp=Time(sec=int(ns(hs) // 10**9), nanosec=int(ns(hs) % 10**9)), frame_id=""),
                             ns(hs))
                 if is_t and not switched and hs >= t_switch:
-                    w.write_msg("/pi2aan/mode", String(data="compliance"), ns(hs))
+                    w.write_msg(MODE_TOPIC, String(data="compliance"), ns(hs))
                     switched = True
                     expected["on_time_pct"][b.label] = 100.0 * (hs - b.start) / (b.end - b.start)
                 # the learner: an update (landscape) before every 5th stride, its evaluation J after it
@@ -172,14 +182,14 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
                     buf = bytearray(js)
                     struct.pack_into("<iI", buf, 4, stamp // 10**9, stamp % 10**9)
                     struct.pack_into("<d", buf, js_off, theta)
-                    w.write("/orthosis/joint_states", "sensor_msgs/msg/JointState", stamp, bytes(buf))
+                    w.write(JOINT_STATES_TOPIC, "sensor_msgs/msg/JointState", stamp, bytes(buf))
                     for j in range(cfg.extra_streams):
                         buf = bytearray(ex)
                         struct.pack_into("<iI", buf, 4, stamp // 10**9, stamp % 10**9)
                         struct.pack_into("<d", buf, ex_off, phi)
                         w.write(f"/extra/stream_{j}", "sensor_msgs/msg/JointState", stamp, bytes(buf))
                 if evaluate:
-                    w.write_msg("/pi2aan/epoch_cost", Float64(data=float(c)), ns(end - 1e-4))
+                    w.write_msg(EPOCH_COST_TOPIC, Float64(data=float(c)), ns(end - 1e-4))
                 hs = end
             if is_t:
                 if not switched:
@@ -187,5 +197,5 @@ def write_session(path: str | Path, cfg: SyntheticSession | None = None, split_s
                 if g_best is not None:
                     expected["g_max"][b.label] = g_best
         if cfg.stopped_state:
-            w.write_msg("/session/state", String(data=cfg.stopped_state), ns(cfg.stop_s))
+            w.write_msg(STATE_TOPIC, String(data=cfg.stopped_state), ns(cfg.stop_s))
     return expected

@@ -9,6 +9,14 @@ import pytest
 from gait_phase_synth import walk
 from rostest_utils import DDS_TIMEOUT, handshake, wait_until
 
+from gait_common.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    HEEL_STRIKE_TOPIC,
+    JOINT_STATES_TOPIC,
+    PHASE_TOPIC,
+    STRIDE_TOPIC,
+)
 from gait_phase import PhaseEstimator, PhaseEstimatorConfig, stamp_to_seconds
 
 pytestmark = pytest.mark.slow
@@ -39,24 +47,24 @@ def test_every_valid_sample_gets_one_phase_with_its_stamp_and_bad_inputs_are_cou
         args += ["-p", "use_sim_time:=true"]
     proc = procs.start("phase_estimator", *args)
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
-    js_pub = node.create_publisher(JointState, "/orthosis/joint_states", qos)
-    hs_pub = node.create_publisher(Header, "/orthosis/heel_strike", qos)
+    js_pub = node.create_publisher(JointState, JOINT_STATES_TOPIC, qos)
+    hs_pub = node.create_publisher(Header, HEEL_STRIKE_TOPIC, qos)
     clock_pub = None
     if sim_time:
         from rosgraph_msgs.msg import Clock
 
-        clock_pub = node.create_publisher(Clock, "/clock", 10)
+        clock_pub = node.create_publisher(Clock, CLOCK_TOPIC, 10)
     else:
         Clock = None
     got: list = []
     diags: list = []
     strides: list = []
-    node.create_subscription(DiagnosticArray, "/gait/stride", strides.append, qos)
-    node.create_subscription(JointState, "/gait/phase", got.append, qos)
-    node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+    node.create_subscription(DiagnosticArray, STRIDE_TOPIC, strides.append, qos)
+    node.create_subscription(JointState, PHASE_TOPIC, got.append, qos)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, 10)
     wait_until(
         lambda: js_pub.get_subscription_count() >= 1 and hs_pub.get_subscription_count() >= 1
-        and node.count_publishers("/gait/phase") >= 1,
+        and node.count_publishers(PHASE_TOPIC) >= 1,
         DDS_TIMEOUT,
         "phase_estimator to match /orthosis/joint_states, /orthosis/heel_strike and /gait/phase",
         spin=spin,
@@ -178,11 +186,11 @@ def test_a_sample_rate_that_disagrees_with_the_stamps_is_reported(procs, ros):
 
     node, spin = ros
     proc = procs.start("phase_estimator", "--ros-args", "-p", "sample_rate_hz:=400.0")
-    pub = node.create_publisher(JointState, "/orthosis/joint_states", SAMPLE_QOS)
+    pub = node.create_publisher(JointState, JOINT_STATES_TOPIC, SAMPLE_QOS)
     got, diags = [], []
-    node.create_subscription(JointState, "/gait/phase", got.append, SAMPLE_QOS)
-    node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
-    wait_until(lambda: pub.get_subscription_count() >= 1 and node.count_publishers("/gait/phase") >= 1, DDS_TIMEOUT,
+    node.create_subscription(JointState, PHASE_TOPIC, got.append, SAMPLE_QOS)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, diags.append, 10)
+    wait_until(lambda: pub.get_subscription_count() >= 1 and node.count_publishers(PHASE_TOPIC) >= 1, DDS_TIMEOUT,
                "phase_estimator to match", spin=spin)
 
     def send(k: int):
@@ -223,4 +231,4 @@ def test_help_prints_usage_without_ros(procs):
     wait_until(lambda: proc.poll() is not None, DDS_TIMEOUT, "phase_estimator --help to exit")
     out = procs.output(proc)
     assert proc.returncode == 0, out
-    assert "/gait/phase" in out and "sample_rate_hz" in out
+    assert PHASE_TOPIC in out and "sample_rate_hz" in out

@@ -11,40 +11,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import SingleThreadedExecutor
 from rostest_utils import DDS_TIMEOUT, wait_until
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, Header, String
+from std_msgs.msg import Float64MultiArray
 
-from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joints_msg, multiarray_msg, stride_msg
+from gait_common import contract
+from gait_common.contract import DIAGNOSTICS_TOPIC
+from gait_common.messages import joints_msg, message_class, multiarray_msg, stride_msg, topic_qos
 from gait_common.topic_layouts import encode_phase, encode_policy, encode_stride
 
-TYPES = {
-    "/orthosis/joint_states": JointState,
-    "/gait/phase": JointState,
-    "/gait/stride": DiagnosticArray,
-    "/orthosis/torque_command": JointState,
-    "/impedance/reference": JointState,
-    "/impedance/gain": Float64,
-    "/pi2aan/stride_policy": Float64MultiArray,
-    "/pi2aan/landscape": Float64MultiArray,
-    "/pi2aan/epoch_cost": Float64,
-    "/pi2aan/mode": String,
-    "/session/target_trajectory": Float64MultiArray,
-    "/session/plan": String,
-    "/session/state": String,
-    "/orthosis/heel_strike": Header,
-    "/orthosis/toe_off": Header,
-    "/diagnostics": DiagnosticArray,
-}
-LATCHED = {"/pi2aan/mode", "/session/target_trajectory", "/session/plan", "/session/state"}
-
-
-def qos_of(topic: str):
-    if topic in LATCHED:
-        return LATCHED_QOS
-    if topic in ("/orthosis/heel_strike", "/orthosis/toe_off", "/gait/stride"):
-        return EVENT_QOS
-    if topic == "/diagnostics":
-        return 10
-    return SAMPLE_QOS
+#: every contract topic's message class (gait_common.contract: name, type and QoS in one place)
+TYPES = {t.name: message_class(t.type) for t in contract.TOPICS}
 
 
 def stamp(t: float):
@@ -97,7 +72,7 @@ class GraphProbe:
 
     def pub(self, topic: str):
         if topic not in self.pubs:
-            self.pubs[topic] = self.node.create_publisher(TYPES[topic], topic, qos_of(topic))
+            self.pubs[topic] = self.node.create_publisher(TYPES[topic], topic, topic_qos(topic))
         return self.pubs[topic]
 
     def sub(self, *topics: str) -> None:
@@ -106,7 +81,8 @@ class GraphProbe:
         has matched the readers of every earlier one (whose messages it published before it matched
         would be lost: a volatile writer never delivers them)."""
         for topic in topics:
-            self.node.create_subscription(TYPES[topic], topic, lambda m, t=topic: self.got[t].append(m), qos_of(topic))
+            self.node.create_subscription(TYPES[topic], topic, lambda m, t=topic: self.got[t].append(m),
+                                          topic_qos(topic))
 
     def spin(self, timeout: float = 0.01) -> None:
         self.ex.spin_once(timeout_sec=timeout)
@@ -122,7 +98,7 @@ class GraphProbe:
         self.wait(lambda: self.node.count_publishers(topic) > 0, timeout, f"a publisher on {topic}")
 
     def diag_values(self, node_name: str) -> dict:
-        for arr in reversed(self.got["/diagnostics"]):
+        for arr in reversed(self.got[DIAGNOSTICS_TOPIC]):
             for st in arr.status:
                 if st.name.endswith(node_name):
                     return {kv.key: kv.value for kv in st.values} | {"_message": st.message, "_level": st.level}

@@ -17,6 +17,16 @@ import yaml
 from rostest_utils import ProcessGroup, params_overlay
 from test_session_graph import COMMAND_TIMEOUT_S, CONFIG, LEARNER, NODES, POLICY_TIMEOUT_S, read_bag, stamp_ns
 
+from gait_common.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    EPOCH_COST_TOPIC,
+    JOINT_STATES_TOPIC,
+    LANDSCAPE_TOPIC,
+    PHASE_TOPIC,
+    PLAN_TOPIC,
+    TARGET_TOPIC,
+)
 from gait_common.plan import Plan
 from gait_common.topic_layouts import MultiArray, decode_landscape
 from insilico_study.closed_loop import ClosedLoop, load_closed_loop_config
@@ -77,18 +87,18 @@ def test_each_graph_records_its_own_session_under_the_contract_names(sessions):
     for ns, s in sessions.items():
         m = s["msgs"]
         assert not [t for t in s["types"] if t.startswith(("/left", "/right"))], f"/{ns}: {sorted(s['types'])}"
-        samples = [stamp_ns(x) for _, x in m["/orthosis/joint_states"]]
+        samples = [stamp_ns(x) for _, x in m[JOINT_STATES_TOPIC]]
         # one sample per 10 ms, once each: two simulators on one topic would interleave or repeat stamps
         assert samples == sorted(set(samples)), f"/{ns}: repeated or unordered sample stamps"
         assert np.allclose(np.diff(samples), 1e7, atol=1e3), f"/{ns}: samples not 10 ms apart"
-        plan = Plan.from_json(m["/session/plan"][0][1].data)
+        plan = Plan.from_json(m[PLAN_TOPIC][0][1].data)
         assert len(samples) > 0.95 * plan.bouts[-1].end * 100, f"/{ns}: only {len(samples)} samples"
-        assert [stamp_ns(x) for _, x in m["/gait/phase"]] == samples[: len(m["/gait/phase"])]
-        assert len(m["/session/plan"]) == 1 and len(m["/session/target_trajectory"]) == 1, f"/{ns}"
-        clocks = [x.clock.sec * 1_000_000_000 + x.clock.nanosec for _, x in m["/clock"]]
+        assert [stamp_ns(x) for _, x in m[PHASE_TOPIC]] == samples[: len(m[PHASE_TOPIC])]
+        assert len(m[PLAN_TOPIC]) == 1 and len(m[TARGET_TOPIC]) == 1, f"/{ns}"
+        clocks = [x.clock.sec * 1_000_000_000 + x.clock.nanosec for _, x in m[CLOCK_TOPIC]]
         assert clocks and clocks == sorted(clocks), f"/{ns}: /clock went back (another simulator's clock?)"
         # /diagnostics is global: both graphs' statuses, told apart by the fully qualified node name
-        names = {st.name for _, arr in m["/diagnostics"] for st in arr.status}
+        names = {st.name for _, arr in m[DIAGNOSTICS_TOPIC] for st in arr.status}
         assert f"/{ns}/pi2aan_learner" in names, f"/{ns}: {sorted(names)}"
 
 
@@ -102,8 +112,8 @@ def test_each_graph_equals_its_own_seeds_in_process_closed_loop(sessions):
         expect_w = [e.value[0] for e in loop.events if e.kind == "landscape"]
         expect_J = [e.value for e in loop.events if e.kind == "J"]
         m = sessions[ns]["msgs"]
-        got_w = [decode_landscape(MultiArray.of(x))[0] for _, x in m["/pi2aan/landscape"]]
-        got_J = [x.data for _, x in m["/pi2aan/epoch_cost"]]
+        got_w = [decode_landscape(MultiArray.of(x))[0] for _, x in m[LANDSCAPE_TOPIC]]
+        got_J = [x.data for _, x in m[EPOCH_COST_TOPIC]]
         assert len(got_w) == len(expect_w) and len(expect_J) > 3, (ns, len(got_w), len(expect_w), len(expect_J))
         for i, (a, b) in enumerate(zip(got_w, expect_w)):
             assert np.max(np.abs(a - b)) <= 1e-9, f"/{ns} update {i}: graph w {a} != in-process w {b}"

@@ -8,6 +8,8 @@ import pytest
 from graph_utils import GraphProbe
 from rostest_utils import DDS_TIMEOUT, params_overlay
 
+from gait_common.contract import JOINT_STATES_TOPIC, TORQUE_COMMAND_TOPIC
+
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 pytestmark = pytest.mark.slow
 
@@ -21,16 +23,16 @@ def test_every_sample_answered_in_real_time(procs, tmp_path, rate):
     })
     probe = GraphProbe("rt_probe")
     try:
-        probe.sub("/orthosis/joint_states", "/orthosis/torque_command")
+        probe.sub(JOINT_STATES_TOPIC, TORQUE_COMMAND_TOPIC)
         for exe, cfg in [("phase_estimator", "gait_phase.yaml"), ("impedance_controller", "pi2aan.yaml"),
                          ("orthosis_sim_node", "orthosis_sim.yaml")]:
             procs.start(exe, "--ros-args", "--params-file", str(CONFIG / cfg), "--params-file", str(overlay))
         n = int(3 * rate)
-        probe.wait(lambda: len(probe.got["/orthosis/torque_command"]) >= n, DDS_TIMEOUT, f"{n} torque commands")
-        cmds = list(probe.got["/orthosis/torque_command"])
+        probe.wait(lambda: len(probe.got[TORQUE_COMMAND_TOPIC]) >= n, DDS_TIMEOUT, f"{n} torque commands")
+        cmds = list(probe.got[TORQUE_COMMAND_TOPIC])
 
         def unanswered() -> list:
-            samples = {(m.header.stamp.sec, m.header.stamp.nanosec) for m in probe.got["/orthosis/joint_states"]}
+            samples = {(m.header.stamp.sec, m.header.stamp.nanosec) for m in probe.got[JOINT_STATES_TOPIC]}
             return [c for c in cmds if (c.header.stamp.sec, c.header.stamp.nanosec) not in samples]
 
         # A command and its sample reach us by different paths (sim → phase → impedance → us, and

@@ -18,6 +18,21 @@ import numpy as np
 import pytest
 from rostest_utils import DDS_TIMEOUT, ProcessGroup, params_overlay
 
+from gait_common import contract
+from gait_common.contract import (
+    DIAGNOSTICS_TOPIC,
+    EPOCH_COST_TOPIC,
+    JOINT_STATES_TOPIC,
+    LANDSCAPE_TOPIC,
+    MODE_TOPIC,
+    PHASE_TOPIC,
+    PLAN_TOPIC,
+    POLICY_TOPIC,
+    REFERENCE_TOPIC,
+    STRIDE_TOPIC,
+    TARGET_TOPIC,
+    TORQUE_COMMAND_TOPIC,
+)
 from gait_common.topic_layouts import MultiArray, decode_landscape
 from insilico_study.closed_loop import ClosedLoop, load_closed_loop_config
 from session_bag.reader import open_bag
@@ -31,24 +46,8 @@ PROFILE = dict(bsln_s=30.0, break_s=5.0, training_s=60.0, n_training=2, pt_delay
                ramp_s=5.0, bsln_window_s=20.0, pt_window_s=8.0)
 LEARNER = dict(sigma=0.3, M=2, beta_l_deg=1.6, beta_u_deg=2.2)
 
-CONTRACT = {
-    "/orthosis/joint_states": "sensor_msgs/msg/JointState",
-    "/orthosis/heel_strike": "std_msgs/msg/Header",
-    "/orthosis/toe_off": "std_msgs/msg/Header",
-    "/gait/phase": "sensor_msgs/msg/JointState",
-    "/gait/stride": "diagnostic_msgs/msg/DiagnosticArray",
-    "/orthosis/torque_command": "sensor_msgs/msg/JointState",
-    "/impedance/reference": "sensor_msgs/msg/JointState",
-    "/impedance/gain": "std_msgs/msg/Float64",
-    "/pi2aan/stride_policy": "std_msgs/msg/Float64MultiArray",
-    "/pi2aan/landscape": "std_msgs/msg/Float64MultiArray",
-    "/pi2aan/epoch_cost": "std_msgs/msg/Float64",
-    "/pi2aan/mode": "std_msgs/msg/String",
-    "/session/target_trajectory": "std_msgs/msg/Float64MultiArray",
-    "/session/state": "std_msgs/msg/String",
-    "/session/plan": "std_msgs/msg/String",
-    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-}
+#: what the recorder records of gait_common.contract: every one must be in the bag, with its type
+CONTRACT = {t.name: t.type for t in contract.TOPICS if t.recorded}
 
 
 def stamp_ns(msg) -> int:
@@ -121,16 +120,16 @@ def test_every_contract_topic_recorded_with_its_type(session):
 
 def test_per_sample_topics_carry_the_sample_stamp(session):
     m = session["msgs"]
-    samples = [stamp_ns(x) for _, x in m["/orthosis/joint_states"]]
+    samples = [stamp_ns(x) for _, x in m[JOINT_STATES_TOPIC]]
     assert samples == sorted(samples) and len(set(samples)) == len(samples)
     assert len(samples) > 0.9 * 190.0 * 100, f"only {len(samples)} samples recorded"
-    for topic in ("/gait/phase", "/orthosis/torque_command", "/impedance/reference"):
+    for topic in (PHASE_TOPIC, TORQUE_COMMAND_TOPIC, REFERENCE_TOPIC):
         stamps = [stamp_ns(x) for _, x in m[topic]]
         # every sample is answered once, in order; only the last few, in flight when the graph
         # was stopped, may be missing from the bag
         assert stamps == samples[: len(stamps)], f"{topic}: stamps differ from the samples'"
         assert len(samples) - len(stamps) <= 5, f"{topic}: {len(stamps)} messages for {len(samples)} samples"
-    phase = m["/gait/phase"][0][1]
+    phase = m[PHASE_TOPIC][0][1]
     assert list(phase.name) == ["gait_phase"] and len(phase.position) == len(phase.velocity) == 1
 
 
@@ -141,14 +140,14 @@ def test_layouts_read_right_by_generic_tools(session):
     from gait_common.topic_layouts import decode_stride
 
     m = session["msgs"]
-    for topic in ("/pi2aan/landscape", "/pi2aan/stride_policy", "/session/target_trajectory"):
+    for topic in (LANDSCAPE_TOPIC, POLICY_TOPIC, TARGET_TOPIC):
         assert m[topic], topic
         for _, msg in m[topic]:
             sizes = [d.size for d in msg.layout.dim]
             assert int(np.prod(sizes)) == len(msg.data) - msg.layout.data_offset, (topic, sizes, len(msg.data))
             assert msg.layout.dim[0].stride == int(np.prod(sizes)), (topic, [d.stride for d in msg.layout.dim])
-    samples = {stamp_ns(x) for _, x in m["/orthosis/joint_states"]}
-    events = [(stamp_ns(x), *decode_stride(stride_pairs(x))) for _, x in m["/gait/stride"]]
+    samples = {stamp_ns(x) for _, x in m[JOINT_STATES_TOPIC]}
+    events = [(stamp_ns(x), *decode_stride(stride_pairs(x))) for _, x in m[STRIDE_TOPIC]]
     assert len(events) > 100 and all(t in samples for t, _, _ in events)
     assert [k for _, k, _ in events] == list(range(1, len(events) + 1))
     assert any(v for _, _, v in events) and not all(v for _, _, v in events)
@@ -158,12 +157,12 @@ def test_both_modes_and_zero_torque_when_transparent(session):
     from gait_common.plan import Plan
 
     m = session["msgs"]
-    modes = [x.data for _, x in m["/pi2aan/mode"]]
+    modes = [x.data for _, x in m[MODE_TOPIC]]
     assert "intervention" in modes and "compliance" in modes, modes
-    plan = Plan.from_json(m["/session/plan"][0][1].data)
+    plan = Plan.from_json(m[PLAN_TOPIC][0][1].data)
     assert [b.label for b in plan.bouts if b.walking] == ["BSLN", "T-1", "T-2", "PT-1", "PT-2"]
     transparent = assist = 0
-    for _, cmd in m["/orthosis/torque_command"]:
+    for _, cmd in m[TORQUE_COMMAND_TOPIC]:
         bout = plan.bout_at(stamp_ns(cmd) * 1e-9)
         if bout is None or not bout.assist:
             assert cmd.effort[0] == 0.0, f"torque {cmd.effort[0]} at t = {stamp_ns(cmd) * 1e-9} s while transparent"
@@ -187,9 +186,9 @@ def assert_graph_equals_in_process(session: dict, learner: dict, impedance: dict
     expect_J = [e.value for e in loop.events if e.kind == "J"]
     expect_modes = [e.value for e in loop.events if e.kind == "mode"]
     m = session["msgs"]
-    got_w = [decode_landscape(MultiArray.of(x))[0] for _, x in m["/pi2aan/landscape"]]
-    got_J = [x.data for _, x in m["/pi2aan/epoch_cost"]]
-    got_modes = [x.data for _, x in m["/pi2aan/mode"]]
+    got_w = [decode_landscape(MultiArray.of(x))[0] for _, x in m[LANDSCAPE_TOPIC]]
+    got_J = [x.data for _, x in m[EPOCH_COST_TOPIC]]
+    got_modes = [x.data for _, x in m[MODE_TOPIC]]
     assert len(got_w) == len(expect_w), (len(got_w), len(expect_w))
     for i, (a, b) in enumerate(zip(got_w, expect_w)):
         assert np.max(np.abs(a - b)) <= 1e-9, f"update {i}: graph w {a} != in-process w {b}"
@@ -214,7 +213,7 @@ def test_extensions_through_the_graph_equal_the_in_process_loop(tmp_path):
     finally:
         group.stop_all(timeout=15)
     session = read_bag(tmp_path / "bag")
-    torques = [x.effort[0] for _, x in session["msgs"]["/orthosis/torque_command"] if len(x.effort)]
+    torques = [x.effort[0] for _, x in session["msgs"][TORQUE_COMMAND_TOPIC] if len(x.effort)]
     assert min(torques) < 0.0 or max(torques) > 0.0  # the field acted
     assert_graph_equals_in_process(session, EXTENSIONS_LEARNER, EXTENSIONS_IMPEDANCE)
 
@@ -233,7 +232,7 @@ def test_the_real_time_cost_frame_through_the_graph_equals_the_in_process_loop(t
     finally:
         group.stop_all(timeout=15)
     session = read_bag(tmp_path / "bag")
-    assert session["msgs"]["/pi2aan/epoch_cost"], "no J: the frame was never exercised"
+    assert session["msgs"][EPOCH_COST_TOPIC], "no J: the frame was never exercised"
     assert_graph_equals_in_process(session, REAL_TIME_FRAME_LEARNER, {})
 
 
@@ -254,10 +253,10 @@ def test_learner_killed_mid_session_impedance_keeps_last_landscape(tmp_path):
 
         probe = GraphProbe("kill_probe")
         try:
-            probe.sub("/pi2aan/landscape")
+            probe.sub(LANDSCAPE_TOPIC)
 
             def stiff_updates() -> int:
-                return sum(1 for m in probe.got["/pi2aan/landscape"] if max(m.data[: len(m.data) // 2]) > 0.0)
+                return sum(1 for m in probe.got[LANDSCAPE_TOPIC] if max(m.data[: len(m.data) // 2]) > 0.0)
 
             probe.wait(lambda: stiff_updates() >= 2, 600, "two learner updates in T-1")
         finally:
@@ -271,15 +270,15 @@ def test_learner_killed_mid_session_impedance_keeps_last_landscape(tmp_path):
     finally:
         group.stop_all(timeout=15)
     data = read_bag(tmp_path / "bag")
-    plan = Plan.from_json(data["msgs"]["/session/plan"][0][1].data)
+    plan = Plan.from_json(data["msgs"][PLAN_TOPIC][0][1].data)
     t1 = plan.bout("T-1")
-    diag = [(t, st) for t, arr in data["msgs"]["/diagnostics"] for st in arr.status
+    diag = [(t, st) for t, arr in data["msgs"][DIAGNOSTICS_TOPIC] for st in arr.status
             if st.name.endswith("impedance_controller")]
     silent = [st for t, st in diag if "learner silent" in st.message]
     assert silent, "the impedance node never said on /diagnostics that the learner is silent"
     # After the kill the impedance node still answers every sample, with the last landscape in T-1.
-    cmds = data["msgs"]["/orthosis/torque_command"]
-    samples = data["msgs"]["/orthosis/joint_states"]
+    cmds = data["msgs"][TORQUE_COMMAND_TOPIC]
+    samples = data["msgs"][JOINT_STATES_TOPIC]
     assert len(cmds) == len(samples)
     late_t1 = [c for _, c in cmds if t1.end - 5.0 <= stamp_ns(c) * 1e-9 < t1.end]
     assert late_t1 and any(abs(c.effort[0]) > 0.0 for c in late_t1), "no assistance after the learner died"

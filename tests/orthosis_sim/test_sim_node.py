@@ -7,6 +7,18 @@ import subprocess
 import pytest
 from rostest_utils import DDS_TIMEOUT, executable, wait_until
 
+from gait_common.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    HEEL_STRIKE_TOPIC,
+    INTENDED_ANGLE_TOPIC,
+    JOINT_STATES_TOPIC,
+    PLAN_TOPIC,
+    TARGET_TOPIC,
+    TORQUE_COMMAND_TOPIC,
+    TRUE_PHASE_TOPIC,
+)
+
 pytestmark = pytest.mark.slow
 
 DT_NS = 10_000_000  # 100 Hz
@@ -42,13 +54,13 @@ class Peer:
         self.events: list[int] = []
         self.diag: dict[str, str] = {}
         self.answer = answer
-        self.cmd = node.create_publisher(JointState, "/orthosis/torque_command", SAMPLE_QOS)
-        node.create_subscription(JointState, "/sim/true_phase", self.phase.append, SAMPLE_QOS)
-        node.create_subscription(Header, "/orthosis/heel_strike", lambda m: self.events.append(stamp_ns(m.stamp)),
+        self.cmd = node.create_publisher(JointState, TORQUE_COMMAND_TOPIC, SAMPLE_QOS)
+        node.create_subscription(JointState, TRUE_PHASE_TOPIC, self.phase.append, SAMPLE_QOS)
+        node.create_subscription(Header, HEEL_STRIKE_TOPIC, lambda m: self.events.append(stamp_ns(m.stamp)),
                                  EVENT_QOS)
-        node.create_subscription(Clock, "/clock", lambda m: self.clock.append(stamp_ns(m.clock)), 10)
-        node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diag, 10)
-        node.create_subscription(JointState, "/orthosis/joint_states", self.on_sample, SAMPLE_QOS)  # last: see above
+        node.create_subscription(Clock, CLOCK_TOPIC, lambda m: self.clock.append(stamp_ns(m.clock)), 10)
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diag, 10)
+        node.create_subscription(JointState, JOINT_STATES_TOPIC, self.on_sample, SAMPLE_QOS)  # last: see above
 
     def on_sample(self, msg) -> None:
         self.samples.append(msg)
@@ -169,12 +181,12 @@ def test_plan_makes_the_person_stand_outside_walking_bouts(procs, ros, repo_root
                          Bout("break", 1.3, 3.0, False, False, 1.3)))
     from std_msgs.msg import Float64MultiArray
 
-    pub = node.create_publisher(String, "/session/plan", LATCHED_QOS)
+    pub = node.create_publisher(String, PLAN_TOPIC, LATCHED_QOS)
     pub.publish(String(data=plan.to_json()))
-    tgt = node.create_publisher(Float64MultiArray, "/session/target_trajectory", LATCHED_QOS)
+    tgt = node.create_publisher(Float64MultiArray, TARGET_TOPIC, LATCHED_QOS)
     tgt.publish(multiarray_msg(encode_target([0.01 * i for i in range(200)])))
     intended: list = []
-    node.create_subscription(JointState, "/sim/intended_angle", intended.append, SAMPLE_QOS)  # before the Peer's
+    node.create_subscription(JointState, INTENDED_ANGLE_TOPIC, intended.append, SAMPLE_QOS)  # before the Peer's
     peer = Peer(node, answer=lambda m: [command(m.header.stamp, 0.0)])
     proc = start_sim(procs, repo_root, "wait_for_plan:=true")
     n = 300
@@ -185,7 +197,7 @@ def test_plan_makes_the_person_stand_outside_walking_bouts(procs, ros, repo_root
     assert ph[30] == 0.0 and ph[31] > 0.0          # heel strike at the bout's first sample (0.3 s)
     assert any(p > 3.0 for p in ph[30:130])         # walking in BSLN
     assert all(p == 0.0 for p in ph[260:n])         # the stride under way at 1.3 s finished, then standing
-    wait_until(lambda: len(intended) >= n, DDS_TIMEOUT, "/sim/intended_angle", spin=spin)
+    wait_until(lambda: len(intended) >= n, DDS_TIMEOUT, INTENDED_ANGLE_TOPIC, spin=spin)
     assert list(intended[0].name) == ["ankle"] and abs(intended[0].position[0]) < 0.2
     wait_until(lambda: peer.diag.get("target_samples") == "200", DDS_TIMEOUT, "the target taken by the sim", spin=spin)
     wait_until(lambda: peer.diag.get("walking") == "False", DDS_TIMEOUT, "diagnostics saying the person stands",

@@ -14,6 +14,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
+from gait_common.contract import JOINT_STATES_TOPIC, TORQUE_COMMAND_TOPIC
 from gait_common.messages import SAMPLE_QOS
 
 WILD = [float("nan"), float("inf"), -float("inf"), 1e9, -1e9, 1e308, 50.0, -50.0, 11.0, -10.000001]
@@ -25,7 +26,7 @@ def main() -> None:
     rng = random.Random(19)
     rclpy.init()
     node = rclpy.create_node("hostile_controller")
-    pub = node.create_publisher(JointState, "/orthosis/torque_command", SAMPLE_QOS)
+    pub = node.create_publisher(JointState, TORQUE_COMMAND_TOPIC, SAMPLE_QOS)
     sent = [0]
 
     def command(stamp, value: float, name: str = "ankle") -> None:
@@ -50,7 +51,7 @@ def main() -> None:
                 command(msg.header.stamp, rng.choice(WILD))
             print(f"hostile_controller: burst of {burst} sent", flush=True)
 
-    node.create_subscription(JointState, "/orthosis/joint_states", on_js, SAMPLE_QOS)
+    node.create_subscription(JointState, JOINT_STATES_TOPIC, on_js, SAMPLE_QOS)
     print(f"hostile_controller: {mode} {tau}", flush=True)
     ex = SingleThreadedExecutor()
     ex.add_node(node)

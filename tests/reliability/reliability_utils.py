@@ -20,6 +20,8 @@ from pathlib import Path
 
 import yaml
 
+from gait_common.contract import JOINT_STATES_TOPIC, STATE_TOPIC
+
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config"
 
@@ -129,7 +131,7 @@ def last_joint_stamp(bag: Path) -> float:
 
     last = float("-inf")
     with open_bag(bag) as reader:
-        for _, _, _, data in reader.raw(["/orthosis/joint_states"]):
+        for _, _, _, data in reader.raw([JOINT_STATES_TOPIC]):
             sec, nsec = struct.unpack_from("<iI", data, 4)
             last = max(last, sec + nsec * 1e-9)
     return last
@@ -140,4 +142,4 @@ def session_states(bag: Path) -> list[str]:
     from session_bag.reader import open_bag
 
     with open_bag(bag) as reader:
-        return [str(msg.data) for _, _, msg in reader.messages(["/session/state"])]
+        return [str(msg.data) for _, _, msg in reader.messages([STATE_TOPIC])]

@@ -20,6 +20,18 @@ import pytest
 from reliability_utils import CONFIG, Session, last_joint_stamp, report, session_states, tiny_config
 from rostest_utils import DDS_TIMEOUT, executable, free_udp_ports, wait_until
 
+from gait_common.contract import (
+    DIAGNOSTICS_TOPIC,
+    JOINT_STATES_TOPIC,
+    LANDSCAPE_TOPIC,
+    PHASE_TOPIC,
+    PLAN_TOPIC,
+    POLICY_TOPIC,
+    STRIDE_TOPIC,
+    TARGET_TOPIC,
+    TORQUE_COMMAND_TOPIC,
+)
+
 pytestmark = pytest.mark.slow
 
 HERE = Path(__file__).resolve().parent
@@ -45,7 +57,7 @@ class JointProbe:
         self.node = rclpy.create_node("fault_table_probe", context=self.ctx)
         self.last = float("-inf")
         self.last_rx = float("-inf")  # monotonic time of the latest sample received
-        self.node.create_subscription(JointState, "/orthosis/joint_states", self._on, SAMPLE_QOS)
+        self.node.create_subscription(JointState, JOINT_STATES_TOPIC, self._on, SAMPLE_QOS)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self._stop = False
@@ -337,19 +349,19 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
     proc = procs.start("impedance_controller", "--ros-args", "--params-file", str(CONFIG / "pi2aan.yaml"))
     probe = GraphProbe("topic_fuzz_probe")
     try:
-        probe.sub("/orthosis/torque_command", "/diagnostics")
-        for t in ("/orthosis/joint_states", "/gait/phase", "/gait/stride", "/session/plan",
-                  "/session/target_trajectory", "/pi2aan/stride_policy"):
+        probe.sub(TORQUE_COMMAND_TOPIC, DIAGNOSTICS_TOPIC)
+        for t in (JOINT_STATES_TOPIC, PHASE_TOPIC, STRIDE_TOPIC, PLAN_TOPIC,
+                  TARGET_TOPIC, POLICY_TOPIC):
             probe.wait_matched(t)
         # One assisting bout over every stamp sent (the fuzz's jumps reach 4.9e7 s, the burst follows).
         # The bout used to end at 1e6 s and the burst to start at 2e6 s, behind the fuzz's last stamp:
         # the burst was "backward" and most of the fuzz outside every bout, where zero torque is
         # right (transparent); "pushed to its bound" rested on the few early fuzz samples that a
         # loaded machine's sample QoS could drop (issue 27).
-        probe.pub("/session/plan").publish(String(data=plan_json([("T-1", 0.0, 1e12, True)])))
-        probe.pub("/session/target_trajectory").publish(multiarray_msg(encode_target([math.radians(10.0)] * 200)))
-        probe.pub("/pi2aan/stride_policy").publish(policy_msg(0, [[2.0] * 10] * 10))  # g_max: the stiffest field
-        for topic in ("/session/plan", "/session/target_trajectory", "/pi2aan/stride_policy"):
+        probe.pub(PLAN_TOPIC).publish(String(data=plan_json([("T-1", 0.0, 1e12, True)])))
+        probe.pub(TARGET_TOPIC).publish(multiarray_msg(encode_target([math.radians(10.0)] * 200)))
+        probe.pub(POLICY_TOPIC).publish(policy_msg(0, [[2.0] * 10] * 10))  # g_max: the stiffest field
+        for topic in (PLAN_TOPIC, TARGET_TOPIC, POLICY_TOPIC):
             assert probe.pub(topic).wait_for_all_acked(Duration(seconds=DDS_TIMEOUT)), topic
         rng = random.Random(19)
         wild = [float("nan"), float("inf"), -float("inf"), 1e300, -1e300, 3.0, -3.0, 0.0]
@@ -358,24 +370,24 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
         for i in range(300):
             t += rng.choice([0.01, 0.01, -5.0, 0.0, 1e6])
             name = rng.choice([["ankle"], ["ankle"], ["knee"], [], ["ankle", "ankle"]])
-            probe.pub("/orthosis/joint_states").publish(joint(max(t, 0.0), name, [rng.choice(wild)], [0.0], [0.0]))
+            probe.pub(JOINT_STATES_TOPIC).publish(joint(max(t, 0.0), name, [rng.choice(wild)], [0.0], [0.0]))
             if i % 3 == 0:  # stride events (stride index on /gait/stride, not in the phase sample)
-                probe.pub("/gait/stride").publish(stride_event(max(t, 0.0), i // 3))
-            probe.pub("/gait/phase").publish(phase_msg(max(t, 0.0), rng.choice(wild + [1.0, 6.0])))
+                probe.pub(STRIDE_TOPIC).publish(stride_event(max(t, 0.0), i // 3))
+            probe.pub(PHASE_TOPIC).publish(phase_msg(max(t, 0.0), rng.choice(wild + [1.0, 6.0])))
             n += 1
             probe.spin(0.0)
         t = burst_start = math.floor(max(t, 0.0)) + 1000.0  # after every fuzz stamp: the burst is never "backward"
         for i in range(BURST):  # the burst
             t += 0.0025
             theta = rng.choice([-3.0, 3.0, 0.5])
-            probe.pub("/orthosis/joint_states").publish(joint(t, ["ankle"], [theta], [0.0], [0.0]))
-            probe.pub("/gait/phase").publish(phase_msg(t, rng.uniform(0, 2 * math.pi)))
+            probe.pub(JOINT_STATES_TOPIC).publish(joint(t, ["ankle"], [theta], [0.0], [0.0]))
+            probe.pub(PHASE_TOPIC).publish(phase_msg(t, rng.uniform(0, 2 * math.pi)))
             n += 1
             if i % 50 == 0:
                 probe.spin(0.0)
         probe.wait(lambda: int(probe.diag_values("impedance_controller").get("dropped", 0)) > 0, DDS_TIMEOUT,
                    "dropped inputs counted on /diagnostics")
-        got = probe.got["/orthosis/torque_command"]
+        got = probe.got[TORQUE_COMMAND_TOPIC]
         probe.wait(lambda: any(c.header.stamp.sec >= burst_start for c in got), DDS_TIMEOUT, "commands for the burst")
         quiet = [time.monotonic(), len(got)]
 
@@ -387,7 +399,7 @@ def test_topic_fuzz_at_the_running_impedance_controller(procs):
         # the controller answers each burst sample it pairs (up to BURST): the deadline grows with them,
         # at a quarter of the 400 Hz it must sustain (a loaded machine took over 60 s for all of them)
         probe.wait(settled, DDS_TIMEOUT + BURST / ANSWER_RATE_HZ, "the commands to stop coming")
-        cmds = [c.effort[0] for c in probe.got["/orthosis/torque_command"]]
+        cmds = [c.effort[0] for c in probe.got[TORQUE_COMMAND_TOPIC]]
         dropped = int(probe.diag_values("impedance_controller").get("dropped", 0))
     finally:
         probe.close()
@@ -475,18 +487,18 @@ def test_topic_fuzz_at_the_running_learner(procs):
     proc = procs.start("pi2aan_learner", "--ros-args", "--params-file", str(CONFIG / "pi2aan.yaml"))
     probe = GraphProbe("learner_fuzz_probe")
     try:
-        probe.sub("/pi2aan/stride_policy", "/pi2aan/landscape", "/diagnostics")
-        for t in ("/orthosis/joint_states", "/gait/phase", "/gait/stride", "/session/plan",
-                  "/session/target_trajectory"):
+        probe.sub(POLICY_TOPIC, LANDSCAPE_TOPIC, DIAGNOSTICS_TOPIC)
+        for t in (JOINT_STATES_TOPIC, PHASE_TOPIC, STRIDE_TOPIC, PLAN_TOPIC,
+                  TARGET_TOPIC):
             probe.wait_matched(t)
         # One assisting bout over every stamp sent (the fuzz's jumps reach 4.9e7 s, the burst follows).
         # The bout used to end at 1e6 s and the burst to start at 2e6 s, behind the fuzz's last stamp:
         # the burst was "backward" and most of the fuzz outside every bout, where zero torque is
         # right (transparent); "pushed to its bound" rested on the few early fuzz samples that a
         # loaded machine's sample QoS could drop (issue 27).
-        probe.pub("/session/plan").publish(String(data=plan_json([("T-1", 0.0, 1e12, True)])))
-        probe.pub("/session/target_trajectory").publish(multiarray_msg(encode_target([math.radians(10.0)] * 200)))
-        for topic in ("/session/plan", "/session/target_trajectory"):
+        probe.pub(PLAN_TOPIC).publish(String(data=plan_json([("T-1", 0.0, 1e12, True)])))
+        probe.pub(TARGET_TOPIC).publish(multiarray_msg(encode_target([math.radians(10.0)] * 200)))
+        for topic in (PLAN_TOPIC, TARGET_TOPIC):
             assert probe.pub(topic).wait_for_all_acked(Duration(seconds=DDS_TIMEOUT)), topic
         rng = random.Random(19)
         wild = [float("nan"), float("inf"), -float("inf"), 1e300, 3.0, -3.0]
@@ -498,24 +510,24 @@ def test_topic_fuzz_at_the_running_learner(procs):
                 phi = 2 * math.pi * i / 100
                 theta = math.radians(10.0 * math.sin(phi)) - math.radians(3.0)
                 if i == 0:  # stride k starts here: its event before its first sample
-                    probe.pub("/gait/stride").publish(stride_event(t, k))
+                    probe.pub(STRIDE_TOPIC).publish(stride_event(t, k))
                 if rng.random() < 0.1:  # a hostile sample instead of the true one
                     hostile += 1
                     kind = rng.randrange(4)
                     ts = t - 5.0 if kind == 0 else t
                     names = ["knee"] if kind == 1 else ["ankle"]
-                    probe.pub("/orthosis/joint_states").publish(joint(ts, names, [rng.choice(wild)], [0.0], [0.0]))
-                    probe.pub("/gait/phase").publish(phase_msg(ts, rng.choice(wild) if kind == 2 else phi))
+                    probe.pub(JOINT_STATES_TOPIC).publish(joint(ts, names, [rng.choice(wild)], [0.0], [0.0]))
+                    probe.pub(PHASE_TOPIC).publish(phase_msg(ts, rng.choice(wild) if kind == 2 else phi))
                     continue
-                probe.pub("/orthosis/joint_states").publish(joint(t, ["ankle"], [theta], [0.0], [0.0]))
-                probe.pub("/gait/phase").publish(phase_msg(t, phi))
+                probe.pub(JOINT_STATES_TOPIC).publish(joint(t, ["ankle"], [theta], [0.0], [0.0]))
+                probe.pub(PHASE_TOPIC).publish(phase_msg(t, phi))
             probe.spin(0.0)
             if k % 10 == 9:  # bounded: let the learner take what was sent (the sample QoS keeps 5000)
                 probe.wait(lambda n=(k + 1) * 100: int(probe.diag_values("pi2aan_learner").get("samples", 0))
                            >= 0.8 * n, DDS_TIMEOUT, f"the learner to take {(k + 1) * 100} samples")
-        probe.wait(lambda: len(probe.got["/pi2aan/landscape"]) >= 2, DDS_TIMEOUT, "two landscape updates")
-        policies = [decode_policy(MultiArray.of(m))[1] for m in probe.got["/pi2aan/stride_policy"]]
-        lands = [decode_landscape(MultiArray.of(m)) for m in probe.got["/pi2aan/landscape"]]
+        probe.wait(lambda: len(probe.got[LANDSCAPE_TOPIC]) >= 2, DDS_TIMEOUT, "two landscape updates")
+        policies = [decode_policy(MultiArray.of(m))[1] for m in probe.got[POLICY_TOPIC]]
+        lands = [decode_landscape(MultiArray.of(m)) for m in probe.got[LANDSCAPE_TOPIC]]
         d = probe.diag_values("pi2aan_learner")
     finally:
         probe.close()

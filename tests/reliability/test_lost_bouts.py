@@ -16,6 +16,7 @@ import yaml
 from reliability_utils import report
 from synthetic_session import SyntheticSession, write_session
 
+from gait_common.contract import PLAN_TOPIC, STATE_TOPIC
 from session_analysis.summary import main as analyze
 from session_analysis.whatif import main as whatif
 from session_bag.reader import custom_data
@@ -149,7 +150,7 @@ def test_a_sqlite3_bag_is_unsupported_storage_not_damage(tmp_path, capsys):
 
     bag = tmp_path / "sq"
     with Writer(bag, version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
-        c = w.add_connection("/session/plan", "std_msgs/msg/String", typestore=typestore())
+        c = w.add_connection(PLAN_TOPIC, "std_msgs/msg/String", typestore=typestore())
         w.write(c, 1, typestore().serialize_cdr(String(data="x"), "std_msgs/msg/String"))
     for cmd, argv in (("analyze", [str(bag), "--out", str(tmp_path / "o")]), ("recover", [str(bag)]),
                       ("whatif", [str(bag), "--out", str(tmp_path / "w")])):
@@ -176,7 +177,7 @@ def test_recover_leaves_a_bag_that_is_being_recorded_alone(tmp_path, capsys):
     w = BagWriter(bag, split_seconds=1.0, fsync=False)
     try:
         for i in range(150):  # one closed file and one open
-            w.write_msg("/session/state", _string(f"s{i}"), int(i * 1e7))
+            w.write_msg(STATE_TOPIC, _string(f"s{i}"), int(i * 1e7))
         before = sorted((p.name, p.stat().st_size) for p in bag.iterdir())
         assert recover([str(bag)]) == 1
         err = _one_line(capsys.readouterr().err)

@@ -17,6 +17,17 @@ import pytest
 from driver_harness import free_udp_ports
 from rostest_utils import DDS_TIMEOUT, executable, wait_until
 
+from gait_common.contract import (
+    DIAGNOSTICS_TOPIC,
+    ENABLE_SERVICE,
+    HEEL_STRIKE_TOPIC,
+    JOINT_STATES_TOPIC,
+    PLAN_TOPIC,
+    SET_TRANSPARENT_SERVICE,
+    STOP_SERVICE,
+    TOE_OFF_TOPIC,
+    TORQUE_COMMAND_TOPIC,
+)
 from safe_orthosis_driver.emulator import control
 
 pytestmark = pytest.mark.slow
@@ -98,7 +109,7 @@ def test_driver_with_emulated_board(procs, repo_root):
     ex.add_node(node)
     try:
         got: dict[str, list] = {"js": [], "hs": [], "to": [], "diag": []}
-        cmd_pub = node.create_publisher(JointState, "/orthosis/torque_command", SAMPLE_QOS)
+        cmd_pub = node.create_publisher(JointState, TORQUE_COMMAND_TOPIC, SAMPLE_QOS)
         answer = {"on": True, "tau": 50.0}
 
         def on_js(msg):
@@ -110,14 +121,14 @@ def test_driver_with_emulated_board(procs, repo_root):
                 cmd.effort = [answer["tau"]]
                 cmd_pub.publish(cmd)
 
-        node.create_subscription(JointState, "/orthosis/joint_states", on_js, SAMPLE_QOS)
-        node.create_subscription(Header, "/orthosis/heel_strike", lambda m: got["hs"].append(m), EVENT_QOS)
-        node.create_subscription(Header, "/orthosis/toe_off", lambda m: got["to"].append(m), EVENT_QOS)
-        node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: got["diag"].extend(
+        node.create_subscription(JointState, JOINT_STATES_TOPIC, on_js, SAMPLE_QOS)
+        node.create_subscription(Header, HEEL_STRIKE_TOPIC, lambda m: got["hs"].append(m), EVENT_QOS)
+        node.create_subscription(Header, TOE_OFF_TOPIC, lambda m: got["to"].append(m), EVENT_QOS)
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, lambda m: got["diag"].extend(
             s for s in m.status if "orthosis_driver" in s.name), 10)
-        stop = node.create_client(Trigger, "/orthosis/stop")
-        enable = node.create_client(Trigger, "/orthosis/enable")
-        transparent = node.create_client(SetBool, "/orthosis/set_transparent")
+        stop = node.create_client(Trigger, STOP_SERVICE)
+        enable = node.create_client(Trigger, ENABLE_SERVICE)
+        transparent = node.create_client(SetBool, SET_TRANSPARENT_SERVICE)
         spin = lambda: ex.spin_once(timeout_sec=0.02)  # noqa: E731
 
         def call(client) -> Trigger.Response:
@@ -237,7 +248,7 @@ def test_emulator_follows_session_plan(procs):
         now = time.time()
         plan = Plan("test", (Bout("BSLN", now - 10.0, now + 600.0, walking=False, assist=False,
                                   analysis_start=now - 10.0),))
-        pub = node.create_publisher(String, "/session/plan", LATCHED_QOS)
+        pub = node.create_publisher(String, PLAN_TOPIC, LATCHED_QOS)
         pub.publish(String(data=plan.to_json()))
         wait_until(lambda: emulator_stats(ctrl)["walking"] is False, DDS_TIMEOUT, "the emulated person to stand",
                    spin=lambda: rclpy.spin_once(node, timeout_sec=0.05))

@@ -15,6 +15,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from rostest_utils import executable
 
+from gait_common.contract import (
+    GAIN_TOPIC,
+    HEEL_STRIKE_TOPIC,
+    JOINT_STATES_TOPIC,
+    PLAN_TOPIC,
+    STATE_TOPIC,
+    TARGET_TOPIC,
+)
 from session_analysis.session_data import load_session
 from session_bag.cdr import decode_joint_position
 from session_bag.layout import BagError, typestore
@@ -32,14 +40,14 @@ def _float64(x: float) -> bytes:
 def _write(path: Path, n: int = 500, rate: float = 100.0, split: float = 1.0) -> list[tuple[int, bytes]]:
     sent = []
     with BagWriter(path, split_seconds=split, fsync=False) as w:
-        w.add_topic("/session/state", "std_msgs/msg/String", latched=True)
+        w.add_topic(STATE_TOPIC, "std_msgs/msg/String", latched=True)
         from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
 
-        w.write_msg("/session/state", String(data="BSLN"), 0)
+        w.write_msg(STATE_TOPIC, String(data="BSLN"), 0)
         for i in range(n):
             ns = int(i * 1e9 / rate)
             data = _float64(float(i) * 0.5)
-            w.write("/impedance/gain", "std_msgs/msg/Float64", ns, data)
+            w.write(GAIN_TOPIC, "std_msgs/msg/Float64", ns, data)
             sent.append((ns, data))
     return sent
 
@@ -49,10 +57,10 @@ def test_round_trip_is_byte_identical_over_split_files(tmp_path):
     sent = _write(bag, n=500, rate=100.0, split=1.0)
     assert len(list(bag.glob("*.mcap"))) == 5  # 5 s of data, one file per second
     with open_bag(bag) as r:
-        got = [(stamp, bytes(data)) for _, _, stamp, data in r.raw(["/impedance/gain"])]
-        assert r.message_counts == {"/session/state": 1, "/impedance/gain": 500}
-        assert r.qos("/session/state")[0].durability.name == "TRANSIENT_LOCAL"
-        assert r.qos("/impedance/gain")[0].durability.name == "VOLATILE"
+        got = [(stamp, bytes(data)) for _, _, stamp, data in r.raw([GAIN_TOPIC])]
+        assert r.message_counts == {STATE_TOPIC: 1, GAIN_TOPIC: 500}
+        assert r.qos(STATE_TOPIC)[0].durability.name == "TRANSIENT_LOCAL"
+        assert r.qos(GAIN_TOPIC)[0].durability.name == "VOLATILE"
     assert got == sent
     meta = (bag / "metadata.yaml").read_text()
     assert "version: 9" in meta and "storage_identifier: mcap" in meta
@@ -62,7 +70,7 @@ def test_metadata_is_valid_while_recording(tmp_path):
     bag = tmp_path / "live"
     w = BagWriter(bag, split_seconds=1.0, fsync=False)
     for i in range(250):  # 2.5 s at 100 Hz: two closed files and one open
-        w.write("/impedance/gain", "std_msgs/msg/Float64", int(i * 1e7), _float64(i))
+        w.write(GAIN_TOPIC, "std_msgs/msg/Float64", int(i * 1e7), _float64(i))
     with open_bag(bag) as r:  # readable before close: every closed file
         assert r.message_count == 200
     w.close()
@@ -85,7 +93,7 @@ def test_recover_salvages_complete_chunks_of_a_truncated_file(tmp_path):
         for i in range(1000):
             ns = int(i * 1e7)
             d = _float64(i)
-            w.write("/impedance/gain", "std_msgs/msg/Float64", ns, d)
+            w.write(GAIN_TOPIC, "std_msgs/msg/Float64", ns, d)
             sent.append(d)
     _kill(bag)
     with pytest.raises(BagError, match="pi2aan-bag-recover"):
@@ -104,7 +112,7 @@ def test_recover_drops_a_file_with_nothing_readable_and_keeps_the_rest(tmp_path)
     report = recover(bag)
     assert report.dropped == ["k2_2.mcap"]
     with open_bag(bag) as r:
-        got = [(s, bytes(d)) for _, _, s, d in r.raw(["/impedance/gain"])]
+        got = [(s, bytes(d)) for _, _, s, d in r.raw([GAIN_TOPIC])]
     assert got == sent[:200]
 
 
@@ -243,20 +251,20 @@ def test_background_closing_writes_the_same_bag(tmp_path):
 
     sent = []
     with BagWriter(tmp_path / "bg", split_seconds=0.5, fsync=True, background_close=True) as w:
-        w.add_topic("/session/plan", "std_msgs/msg/String", latched=True)
+        w.add_topic(PLAN_TOPIC, "std_msgs/msg/String", latched=True)
         for i in range(300):
             d = _float64(i)
-            w.write("/impedance/gain", "std_msgs/msg/Float64", int(i * 1e7), d)
+            w.write(GAIN_TOPIC, "std_msgs/msg/Float64", int(i * 1e7), d)
             sent.append(d)
     with open_bag(tmp_path / "bg") as r:
         assert [bytes(d) for _, _, _, d in r.raw()] == sent
-        assert r.message_counts["/impedance/gain"] == 300
+        assert r.message_counts[GAIN_TOPIC] == 300
     meta = yaml.safe_load((tmp_path / "bg" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and len(meta["files"]) == 6 == len(meta["relative_file_paths"])
     assert sum(f["message_count"] for f in meta["files"]) == meta["message_count"] == 300
     qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"]
            for t in meta["topics_with_message_count"]}
-    assert qos["/session/plan"][0]["durability"] == "transient_local"
+    assert qos[PLAN_TOPIC][0]["durability"] == "transient_local"
 
 
 def test_load_session_reads_joint_states_of_changing_layouts(tmp_path):
@@ -275,20 +283,20 @@ def test_load_session_reads_joint_states_of_changing_layouts(tmp_path):
     layouts = [(["ankle"], 0), (["knee", "ankle"], 1), (["ankle"], 0), (["hip_x", "ankle"], 1), (["knee"], None)]
     expect = []
     with BagWriter(tmp_path / "mixed", fsync=False) as w:
-        w.write_msg("/session/plan", String(data=plan.to_json()), 0)
-        w.write_msg("/session/target_trajectory", F64MA(layout=Layout(dim=[], data_offset=0), data=np.zeros(10)), 0)
-        w.write_msg("/orthosis/heel_strike", Header(stamp=Time(sec=0, nanosec=0), frame_id=""), 0)
+        w.write_msg(PLAN_TOPIC, String(data=plan.to_json()), 0)
+        w.write_msg(TARGET_TOPIC, F64MA(layout=Layout(dim=[], data_offset=0), data=np.zeros(10)), 0)
+        w.write_msg(HEEL_STRIKE_TOPIC, Header(stamp=Time(sec=0, nanosec=0), frame_id=""), 0)
         for i in range(50):
             names, k = layouts[(i // 2) % len(layouts)]  # pairs: the second of each takes the fast path
             pos = np.arange(len(names), dtype=float) + 100.0 * i
             msg = JointState(header=Header(stamp=Time(sec=i, nanosec=7), frame_id="f" * ((i // 2) % 3)), name=names,
                              position=pos, velocity=np.zeros(0), effort=np.zeros(0))
-            w.write_msg("/orthosis/joint_states", msg, i * 10**9)
+            w.write_msg(JOINT_STATES_TOPIC, msg, i * 10**9)
             if k is not None:
                 expect.append((i + 7e-9, pos[k]))
     data = load_session(tmp_path / "mixed")
     assert np.allclose(data.t, [e[0] for e in expect]) and list(data.theta) == [e[1] for e in expect]
-    assert data.dropped == {"/orthosis/joint_states": 10}  # the messages without an ankle
+    assert data.dropped == {JOINT_STATES_TOPIC: 10}  # the messages without an ankle
 
 
 # ---- block writes (the in-process study's joint states) -----------------------------------------
@@ -322,16 +330,16 @@ def test_write_block_reads_back_as_the_same_messages_in_order(tmp_path_factory, 
     rows = joint_state_payloads(ns, np.arange(n) * 1e-3, np.zeros(n), np.ones(n))
     half = n // 2
     with BagWriter(path, split_seconds=split, chunk_bytes=chunk, fsync=False) as w:
-        w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", ns[:half], rows[:half])
-        w.write("/impedance/gain", "std_msgs/msg/Float64", int(ns[half]), _float64(1.0))
+        w.write_block(JOINT_STATES_TOPIC, "sensor_msgs/msg/JointState", ns[:half], rows[:half])
+        w.write(GAIN_TOPIC, "std_msgs/msg/Float64", int(ns[half]), _float64(1.0))
         if half < n - 1:  # a single write on the same channel between two blocks (the index merges them)
-            w.write("/orthosis/joint_states", "sensor_msgs/msg/JointState", int(ns[half]), rows[half].tobytes())
+            w.write(JOINT_STATES_TOPIC, "sensor_msgs/msg/JointState", int(ns[half]), rows[half].tobytes())
             half += 1
-        w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", ns[half:], rows[half:])
+        w.write_block(JOINT_STATES_TOPIC, "sensor_msgs/msg/JointState", ns[half:], rows[half:])
     with open_bag(path) as r:
         got = list(r.raw())
-        assert r.message_counts["/orthosis/joint_states"] == n
-    js = [(t, bytes(d)) for topic, _, t, d in got if topic == "/orthosis/joint_states"]
+        assert r.message_counts[JOINT_STATES_TOPIC] == n
+    js = [(t, bytes(d)) for topic, _, t, d in got if topic == JOINT_STATES_TOPIC]
     assert js == [(int(ns[i]), rows[i].tobytes()) for i in range(n)]
     stamps = [t for _, _, t, _ in got]
     assert stamps == sorted(stamps)
@@ -361,7 +369,7 @@ def test_chunks_hold_at_most_chunk_seconds_of_data_and_reach_the_file_when_close
     bag = tmp_path / "c"
     w = BagWriter(bag, chunk_seconds=1.0, fsync=False)
     for i in range(350):  # 3.5 s at 100 Hz, one file (no time split by default)
-        w.write("/impedance/gain", "std_msgs/msg/Float64", int(i * 1e7), _float64(i))
+        w.write(GAIN_TOPIC, "std_msgs/msg/Float64", int(i * 1e7), _float64(i))
     (f,) = bag.glob("*.mcap")
     data = f.read_bytes()  # while the writer is open: three complete chunks are on disk
     pos, seen = 8, []

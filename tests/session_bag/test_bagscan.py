@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from synthetic_session import SyntheticSession, write_session
 
+from gait_common.contract import JOINT_STATES_TOPIC
 from session_analysis import session_data as analysis
 from session_bag.layout import BagError, typestore
 from session_bag.reader import DamagedBagError, bag_files, open_bag
@@ -50,7 +51,7 @@ def odd_bag(tmp_path_factory) -> Path:
                 data = _joint_state(ns, ["hip"], [1.0])
             else:
                 data = _joint_state(ns, ["ankle"], [-0.01 * i])
-            w.write("/orthosis/joint_states", "sensor_msgs/msg/JointState", ns, data)
+            w.write(JOINT_STATES_TOPIC, "sensor_msgs/msg/JointState", ns, data)
     # one bag of both: the session's files and the extra file, listed in its metadata
     import yaml
 
@@ -95,7 +96,7 @@ def test_load_session_reads_the_same_either_way(odd_bag, monkeypatch):
         assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
     assert fast.dropped == slow.dropped
     # 600 extra joint states: per 6, one NaN, one truncated, one without an ankle are dropped
-    assert fast.dropped["/orthosis/joint_states"] == 300
+    assert fast.dropped[JOINT_STATES_TOPIC] == 300
     assert fast.costs == slow.costs and fast.modes == slow.modes
     assert [(t, w.tolist(), g.tolist()) for t, w, g in fast.landscapes] == \
         [(t, w.tolist(), g.tolist()) for t, w, g in slow.landscapes]

@@ -8,6 +8,7 @@ import pytest
 from rostest_utils import DDS_TIMEOUT, executable, wait_until
 
 from gait_common.config import ConfigError
+from gait_common.contract import CLOCK_TOPIC, GAIN_TOPIC, STATE_TOPIC
 from session_bag.layout import typestore
 from session_bag.player import PlayerConfig, schedule
 from session_bag.reader import open_bag
@@ -30,19 +31,19 @@ def _string(x: str) -> bytes:
 def bag(tmp_path):
     path = tmp_path / "play"
     with BagWriter(path, fsync=False) as w:
-        w.add_topic("/session/state", "std_msgs/msg/String", latched=True)
-        w.write("/session/state", "std_msgs/msg/String", 5_000_000_000, _string("BSLN"))
+        w.add_topic(STATE_TOPIC, "std_msgs/msg/String", latched=True)
+        w.write(STATE_TOPIC, "std_msgs/msg/String", 5_000_000_000, _string("BSLN"))
         for i in range(200):  # 2 s at 100 Hz
-            w.write("/impedance/gain", "std_msgs/msg/Float64", 5_000_000_000 + i * 10_000_000, _float64(i))
-        w.write("/clock", "rosgraph_msgs/msg/Clock", 5_000_000_000, bytes(4))
+            w.write(GAIN_TOPIC, "std_msgs/msg/Float64", 5_000_000_000 + i * 10_000_000, _float64(i))
+        w.write(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", 5_000_000_000, bytes(4))
     return path
 
 
 def test_schedule_keeps_order_and_divides_time_by_rate(bag):
     with open_bag(bag) as r:
         due = list(schedule(r, rate=4.0))
-    assert [d.topic for d in due].count("/clock") == 0  # the player makes its own /clock
-    gains = [d for d in due if d.topic == "/impedance/gain"]
+    assert [d.topic for d in due].count(CLOCK_TOPIC) == 0  # the player makes its own /clock
+    gains = [d for d in due if d.topic == GAIN_TOPIC]
     assert len(gains) == 200 and gains[0].wall_s == 0.0
     assert gains[-1].wall_s == pytest.approx(1.99 / 4.0)
     assert all(a.wall_s <= b.wall_s for a, b in zip(due, due[1:]))
@@ -52,8 +53,8 @@ def test_schedule_keeps_order_and_divides_time_by_rate(bag):
 def test_schedule_with_offset_keeps_latched_topics(bag):
     with open_bag(bag) as r:
         due = list(schedule(r, rate=1.0, start_offset_s=1.0))
-    assert due[0].topic == "/session/state" and due[0].wall_s == 0.0
-    gains = [d for d in due if d.topic == "/impedance/gain"]
+    assert due[0].topic == STATE_TOPIC and due[0].wall_s == 0.0
+    gains = [d for d in due if d.topic == GAIN_TOPIC]
     assert len(gains) == 100 and gains[0].wall_s == pytest.approx(0.0)
 
 
@@ -81,14 +82,14 @@ def test_player_node_replays_bytes_and_clock(bag, procs):
     clocks: list[int] = []
     states: list[bytes] = []
     try:
-        node.create_subscription(Float64, "/impedance/gain", got.append,
+        node.create_subscription(Float64, GAIN_TOPIC, got.append,
                                  QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
-        node.create_subscription(String, "/session/state", states.append,
+        node.create_subscription(String, STATE_TOPIC, states.append,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL), raw=True)
         # depth 1000 on every reader: the test's executor, on a loaded machine, may fall behind a 400 Hz
         # replay by more than 100 messages; what is tested is that the player sends each one
-        node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+        node.create_subscription(Clock, CLOCK_TOPIC, lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
                                  QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         # Every message must arrive: the player waits (deadline wait_subscribers_s) for our readers to
         # match before it plays and (deadline ack_timeout_s) for them to acknowledge before it exits.

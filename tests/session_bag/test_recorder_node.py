@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from rostest_utils import DDS_TIMEOUT, executable, wait_until
 
+from gait_common.contract import CLOCK_TOPIC, DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, PLAN_TOPIC, STATE_TOPIC
 from session_bag.integrity import check_file
 from session_bag.layout import typestore
 from session_bag.reader import DamagedBagError, open_bag
@@ -91,7 +92,7 @@ def _recorder_counts(node, ex):
                     if kv.key.startswith("count "):
                         seen[kv.key[6:]] = int(kv.value)
 
-    node.create_subscription(DiagnosticArray, "/diagnostics", cb, 10)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, cb, 10)
     return seen
 
 
@@ -102,10 +103,10 @@ def _start_publishers(node, ex):
 
     # keep every sample of the longest stream (1600) until acknowledged: with a shorter KEEP_LAST a
     # recorder that lags for a while under load loses the oldest ones on our side, not its own
-    js = node.create_publisher(JointState, "/orthosis/joint_states",
+    js = node.create_publisher(JointState, JOINT_STATES_TOPIC,
                                QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE))
     plan = node.create_publisher(
-        String, "/session/plan",
+        String, PLAN_TOPIC,
         QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
     )
     return js, plan
@@ -116,7 +117,7 @@ def _start_state(node):
     from std_msgs.msg import String
 
     return node.create_publisher(
-        String, "/session/state",
+        String, STATE_TOPIC,
         QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL),
     )
 
@@ -154,7 +155,7 @@ def test_record_read_back_byte_identical_and_clean_stop(procs, tmp_path, ros_nod
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
-    clock = node.create_publisher(Clock, "/clock", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    clock = node.create_publisher(Clock, CLOCK_TOPIC, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     wait_until(lambda: clock.get_subscription_count() > 0, DDS_TIMEOUT,
                "the recorder to discover /clock and subscribe it", spin=lambda: ex.spin_once(timeout_sec=0.05))
     state = _start_state(node)
@@ -165,30 +166,30 @@ def test_record_read_back_byte_identical_and_clean_stop(procs, tmp_path, ros_nod
     for k, (bout, _) in enumerate(PLAN):
         state.publish(_string_bytes(bout))
         n_state = k + 1
-        wait_until(lambda n_state=n_state: counts.get("/session/state", 0) >= n_state, DDS_TIMEOUT,
+        wait_until(lambda n_state=n_state: counts.get(STATE_TOPIC, 0) >= n_state, DDS_TIMEOUT,
                    f"the recorder to report /session/state {bout}", spin=lambda: ex.spin_once(timeout_sec=0.05))
         sent += _publish_stream(js, ex, 240, start=len(sent))
         if late_pub is None:  # a publisher that appears mid-bag: the recorded QoS must not change
             from rclpy.qos import QoSProfile, ReliabilityPolicy
             from sensor_msgs.msg import JointState
 
-            late_pub = node.create_publisher(JointState, "/orthosis/joint_states",
+            late_pub = node.create_publisher(JointState, JOINT_STATES_TOPIC,
                                              QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
     for i in range(50):
         msg = Clock()
         msg.clock.sec = i
         clock.publish(msg)
-    wait_until(lambda: counts.get("/orthosis/joint_states", 0) >= len(sent) and counts.get("/clock", 0) >= 50,
+    wait_until(lambda: counts.get(JOINT_STATES_TOPIC, 0) >= len(sent) and counts.get(CLOCK_TOPIC, 0) >= 50,
                DDS_TIMEOUT, "the recorder to report every joint state and /clock",
                spin=lambda: ex.spin_once(timeout_sec=0.05))
     os.killpg(proc.pid, signal.SIGTERM)
     assert proc.wait(DDS_TIMEOUT) == 0, procs.output(proc)
     with open_bag(tmp_path / "s1") as reader:
-        got = [d for t, _, _, d in reader.raw(["/orthosis/joint_states"])]
-        plans = [d for t, _, _, d in reader.raw(["/session/plan"])]
-        qos = reader.qos("/session/plan")
-        clock_qos = reader.qos("/clock")
-        n_clock = reader.message_counts.get("/clock", 0)
+        got = [d for t, _, _, d in reader.raw([JOINT_STATES_TOPIC])]
+        plans = [d for t, _, _, d in reader.raw([PLAN_TOPIC])]
+        qos = reader.qos(PLAN_TOPIC)
+        clock_qos = reader.qos(CLOCK_TOPIC)
+        n_clock = reader.message_counts.get(CLOCK_TOPIC, 0)
         files = sorted((tmp_path / "s1").glob("*.mcap"))
     assert [bytes(g) for g in got] == [d for d, _ in sent]  # none lost, none altered, in order
     # The middleware pads a serialised payload to a multiple of 4 bytes (Fast DDS); the recorder
@@ -205,7 +206,7 @@ def test_record_read_back_byte_identical_and_clean_stop(procs, tmp_path, ros_nod
     # publisher is KEEP_LAST 2000, which the graph reports as history unknown, depth 0
     from rosbags.rosbag2.metadata import dump_qos_v9
 
-    js_qos = dump_qos_v9(reader_qos := qos_of(tmp_path / "s1", "/orthosis/joint_states"))
+    js_qos = dump_qos_v9(reader_qos := qos_of(tmp_path / "s1", JOINT_STATES_TOPIC))
     assert len(reader_qos) == 1 and js_qos[0]["reliability"] == "reliable" and js_qos[0]["depth"] == 0
     assert js_qos[0]["deadline"] == {"sec": 9223372036, "nsec": 854775807}  # infinite, as RMW_DURATION_INFINITE
     # rosbags matches each file's channels to metadata.yaml's topics by QoS: every message is read
@@ -249,10 +250,10 @@ def test_sigkilled_recorder_loses_at_most_two_seconds(procs, tmp_path, ros_node)
     state.publish(_string_bytes("BSLN"))
     sent = _publish_stream(js, ex, 400)
     # the recorder has BSLN's second; T-1 starts a file, is streamed and the recorder killed mid-stream
-    wait_until(lambda: counts.get("/orthosis/joint_states", 0) >= 400, DDS_TIMEOUT,
+    wait_until(lambda: counts.get(JOINT_STATES_TOPIC, 0) >= 400, DDS_TIMEOUT,
                "the recorder to report the first second", spin=lambda: ex.spin_once(timeout_sec=0.05))
     state.publish(_string_bytes("T-1"))
-    wait_until(lambda: counts.get("/session/state", 0) >= 2, DDS_TIMEOUT,
+    wait_until(lambda: counts.get(STATE_TOPIC, 0) >= 2, DDS_TIMEOUT,
                "the recorder to report T-1", spin=lambda: ex.spin_once(timeout_sec=0.05))
     sent += _publish_stream(js, ex, 1800, start=len(sent))  # 4.5 s more: the kill lands inside a chunk
     os.killpg(proc.pid, signal.SIGKILL)
@@ -270,7 +271,7 @@ def test_sigkilled_recorder_loses_at_most_two_seconds(procs, tmp_path, ros_node)
     assert list(report.salvaged) == ["killed_1.mcap"]  # only the open file is rewritten
     assert report.salvaged and report.backups  # the truncated file was rewritten, the original kept
     with open_bag(bag) as reader:
-        got = [bytes(d) for _, _, _, d in reader.raw(["/orthosis/joint_states"])]
+        got = [bytes(d) for _, _, _, d in reader.raw([JOINT_STATES_TOPIC])]
     sent_bytes = [d for d, _ in sent]
     assert got == sent_bytes[: len(got)]  # a prefix, byte-identical
     lost = sent[len(got):]
@@ -282,7 +283,7 @@ def test_sigkilled_recorder_loses_at_most_two_seconds(procs, tmp_path, ros_node)
 
     with open(files[1], "rb") as fh:  # the recovered file checks under mcap's reader, with its rosbag2 record
         r = make_reader(fh, validate_crcs=True)
-        assert sum(1 for _ in r.iter_messages(topics=["/orthosis/joint_states"])) == len(got) - 400
+        assert sum(1 for _ in r.iter_messages(topics=[JOINT_STATES_TOPIC])) == len(got) - 400
         assert any(m.name == "rosbag2" for m in r.iter_metadata())
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from gait_common.config import load_params_file
+from gait_common.contract import DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, LANDSCAPE_TOPIC
 from gait_common.topic_layouts import encode_landscape
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,7 +47,7 @@ def contract_types() -> dict[str, type]:
 
 def test_every_path_is_a_contract_topic_and_a_field_of_its_message():
     types = contract_types()
-    assert {"/pi2aan/landscape", "/orthosis/joint_states", "/diagnostics"} <= set(types)
+    assert {LANDSCAPE_TOPIC, JOINT_STATES_TOPIC, DIAGNOSTICS_TOPIC} <= set(types)
     for value in paths():
         m = PATH.match(value)
         assert m, f"{value}: not a topic.field[index] path"
@@ -63,7 +64,7 @@ def test_landscape_slices_are_the_rows_the_learner_publishes():
     data = encode_landscape(w, g).data
     for value in paths():
         m = PATH.match(value)
-        if m.group(1) != "/pi2aan/landscape":
+        if m.group(1) != LANDSCAPE_TOPIC:
             continue
         a, b = int(m.group(3)), int(m.group(4) or m.group(3))
         assert 0 <= a <= b < 2 * P, value

@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gait_common.config import ConfigError
+from gait_common.contract import EPOCH_COST_TOPIC, LANDSCAPE_TOPIC, MODE_TOPIC, PLAN_TOPIC, TARGET_TOPIC
 from gait_common.plan import Plan
 from gait_common.topic_layouts import Dim, MultiArray, encode_landscape, encode_target
 from pi2aan_controller.config import PI2AANConfig
@@ -132,19 +133,19 @@ def test_buffers_are_bounded():
 def test_malformed_input_raises_naming_the_topic_and_changes_nothing():
     v = view()
     bad = MultiArray((Dim("w_then_g", 2, 4), Dim("kernel", 2, 2)), (0.1, math.nan, 0.1, 0.1))
-    with pytest.raises(ValueError, match="/pi2aan/landscape"):
+    with pytest.raises(ValueError, match=LANDSCAPE_TOPIC):
         v.on_landscape(bad)
-    with pytest.raises(ValueError, match="/pi2aan/epoch_cost"):
+    with pytest.raises(ValueError, match=EPOCH_COST_TOPIC):
         v.on_cost(math.nan)
-    with pytest.raises(ValueError, match="/pi2aan/mode"):
+    with pytest.raises(ValueError, match=MODE_TOPIC):
         v.on_mode("assist")
-    with pytest.raises(ValueError, match="/session/plan"):
+    with pytest.raises(ValueError, match=PLAN_TOPIC):
         v.on_plan("{")
-    with pytest.raises(ValueError, match="/session/target_trajectory"):
+    with pytest.raises(ValueError, match=TARGET_TOPIC):
         v.on_target(encode_target([0.0, 1.0]))
     f = v.frame()
     assert f.columns["centers"]["g"] == [] and f.columns["cost"]["J"] == [] and f.session["mode"] == "—"
-    assert v.drop("/pi2aan/landscape") == 1 and v.frame().dropped == {"/pi2aan/landscape": 1}
+    assert v.drop(LANDSCAPE_TOPIC) == 1 and v.frame().dropped == {LANDSCAPE_TOPIC: 1}
 
 
 def test_learner_config_reads_the_learners_files_in_order(tmp_path):

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from rostest_utils import DDS_TIMEOUT, ProcessGroup, params_overlay, wait_until
 
+from gait_common.contract import EPOCH_COST_TOPIC, LANDSCAPE_TOPIC, MODE_TOPIC
 from gait_common.topic_layouts import MultiArray, decode_landscape
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -110,9 +111,9 @@ def test_the_page_shows_the_running_session_as_the_bag_records_it(tmp_path, brow
         graph.PROFILE = PROFILE
         graph.assert_graph_equals_in_process(session, graph.LEARNER, {})
         bag = session["msgs"]
-        J = [x.data for _, x in bag["/pi2aan/epoch_cost"]]
-        _, g_last = decode_landscape(MultiArray.of(bag["/pi2aan/landscape"][-1][1]))
-        modes = [x.data for _, x in bag["/pi2aan/mode"]]
+        J = [x.data for _, x in bag[EPOCH_COST_TOPIC]]
+        _, g_last = decode_landscape(MultiArray.of(bag[LANDSCAPE_TOPIC][-1][1]))
+        modes = [x.data for _, x in bag[MODE_TOPIC]]
         assert J and modes
         # the page catches up with the bag: every J, the last landscape's P values, the last mode
         wait_until(lambda: page_counts(page)["J"] == pytest.approx(J), DDS_TIMEOUT,

@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 from rostest_utils import DDS_TIMEOUT, ProcessGroup, wait_until
 
+from gait_common.contract import DIAGNOSTICS_TOPIC, EPOCH_COST_TOPIC, LANDSCAPE_TOPIC, PHASE_TOPIC
+
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "graph"))
 from graph_utils import GraphProbe, joint  # noqa: E402  (tests/graph: the probe that plays the graph)
@@ -57,8 +59,8 @@ def test_malformed_messages_are_counted_not_drawn(tmp_path):
     try:
         view = group.start("session_view", "--ros-args", "--params-file", str(CONFIG / "view.yaml"),
                            "-p", "port:=0", log_dir=tmp_path)
-        probe.sub("/diagnostics")
-        for topic in ("/gait/phase", "/pi2aan/landscape", "/pi2aan/epoch_cost"):
+        probe.sub(DIAGNOSTICS_TOPIC)
+        for topic in (PHASE_TOPIC, LANDSCAPE_TOPIC, EPOCH_COST_TOPIC):
             probe.wait_matched(topic)
         bad = MultiArray((Dim("w_then_g", 2, 4), Dim("kernel", 2, 2)), (0.1, math.nan, 0.1, 0.1))
         from std_msgs.msg import Float64
@@ -68,9 +70,9 @@ def test_malformed_messages_are_counted_not_drawn(tmp_path):
             return {k: v[k] for k in v if k.startswith("dropped")}
 
         def send(_i: int) -> None:
-            probe.pub("/gait/phase").publish(joint(1.0, ["gait_phase"], [math.nan], [6.0]))
-            probe.pub("/pi2aan/landscape").publish(multiarray_msg(bad))
-            probe.pub("/pi2aan/epoch_cost").publish(Float64(data=math.inf))
+            probe.pub(PHASE_TOPIC).publish(joint(1.0, ["gait_phase"], [math.nan], [6.0]))
+            probe.pub(LANDSCAPE_TOPIC).publish(multiarray_msg(bad))
+            probe.pub(EPOCH_COST_TOPIC).publish(Float64(data=math.inf))
 
         deadline_what = "the view's /diagnostics to count each malformed topic"
         wait_until(lambda: (send(0), len(counts()) == 3)[1], DDS_TIMEOUT, deadline_what, spin=lambda: probe.spin(0.2))

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from gait_common.config import ConfigError
+from gait_common.contract import PLAN_TOPIC
 from training_session.protocol import Plan, ProfileConfig, load_profile, make_plan
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "session.yaml"
@@ -42,7 +43,7 @@ def test_plan_is_gap_free_and_bout_lookup_matches_linear_scan():
 def test_json_roundtrip_and_malformed_plan():
     plan = make_plan(ProfileConfig(), 0.0, "paper")
     assert Plan.from_json(plan.to_json()) == plan
-    with pytest.raises(ValueError, match="/session/plan"):
+    with pytest.raises(ValueError, match=PLAN_TOPIC):
         Plan.from_json("{not json")
     with pytest.raises(ValueError, match="overlap"):
         Plan.from_json(json.dumps({"bouts": [

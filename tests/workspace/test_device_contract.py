@@ -29,11 +29,11 @@ def test_every_orthosis_name_in_the_sources_is_the_contracts():
 
 
 def test_the_contracts_qos_keys_are_the_profiles_of_gait_common_messages():
-    from gait_common.messages import EVENT_QOS, SAMPLE_QOS
-    from safe_orthosis_driver.device_node import QOS
+    from gait_common.messages import EVENT_QOS, QOS, SAMPLE_QOS, topic_qos
 
     assert {t.qos for t in dc.DEVICE_TOPICS} <= set(QOS)
     assert QOS["sample"] is SAMPLE_QOS and QOS["event"] is EVENT_QOS
+    assert topic_qos(dc.JOINT_STATES.name) is SAMPLE_QOS and topic_qos(dc.HEEL_STRIKE.name) is EVENT_QOS
     assert dc.JOINT_STATES.qos == dc.TORQUE_COMMAND.qos == "sample" and dc.HEEL_STRIKE.qos == "event"
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 
 from gait_common import device_contract as dc
 from gait_common.cli import ArgumentParser, Failed, run_main
+from gait_common.contract import STOP_SERVICE
 
 from . import conformance as cf
 
@@ -245,7 +246,7 @@ def _fault_report(kit: Kit, a: float, p: dict[str, float], timeout: float) -> cf
     err = next((rx - t_stop for rx, lvl, _ in kit.diag if rx >= t_stop and lvl == 2), math.inf) if seen else math.inf
     _, t1 = kit.run_for(p.get("command_watchdog_s", 0.05) + kit.limits.watchdog_margin_s + 0.3, lambda t: a)
     zero = cf.settles_to_zero("stop", t_stop, kit.between(t_stop, t1), 0.0, a, p["torque_limit_nm"], kit.limits,
-                              "/orthosis/stop")
+                              STOP_SERVICE)
     enable_ok, msg = kit.trigger(dc.ENABLE, timeout)
     t_en = time.time()
     resumed = kit.spin_until(lambda: any(abs(s.effort - a) <= 0.5 * abs(a) for s in kit.between(t_en, math.inf)), 2.0)

@@ -3,8 +3,9 @@
 One place for the device-facing names, types, QoS, units and required safety behaviour. The
 driver nodes (``safe_orthosis_driver``, ``osl_orthosis_driver``) create their topics from it,
 the conformance kit (``device_check``, ``pi2aan-device-check``) checks a running driver against
-it, and docs/porting.md explains it to a lab bringing its own device. QoS profiles are the ones of
-:mod:`gait_common.messages` (named here by key, built there), so there is one definition of each.
+it, and docs/porting.md explains it to a lab bringing its own device. Names, types and QoS keys
+are the topic contract's (:mod:`gait_common.contract`, the profiles built in
+:mod:`gait_common.messages`); this module adds what only a driver owes: direction, content, safety.
 
 Sign convention and units (REP 103, DESIGN.md "Topics"): SI on every topic, the ankle angle in rad
 with dorsiflexion positive, velocity rad/s, torque N·m positive in the dorsiflexion direction.
@@ -13,6 +14,8 @@ with dorsiflexion positive, velocity rad/s, torque N·m positive in the dorsifle
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from . import contract
 
 __all__ = [
     "ANKLE_JOINT",
@@ -38,47 +41,54 @@ ANKLE_JOINT = "ankle"
 
 @dataclass(frozen=True)
 class DeviceTopic:
-    """One topic of the device boundary, as a driver must offer it."""
+    """One topic of the device boundary, as a driver must offer it (its name, type and QoS are the
+    topic contract's)."""
 
     name: str  #: contract name; a node creates it relative (gait_common.messages.node_topic)
-    type: str  #: ROS interface type
-    qos: str  #: key of the profile in gait_common.messages: "sample", "event" or "default"
     direction: str  #: "publish" or "subscribe", seen from the driver
     content: str  #: the fields, units and stamp rule
 
+    @property
+    def type(self) -> str:
+        """ROS interface type (gait_common.contract)."""
+        return contract.topic(self.name).type
+
+    @property
+    def qos(self) -> str:
+        """Key of the QoS profile (gait_common.contract.QOS_KEYS): "sample", "event" or "default"."""
+        return contract.topic(self.name).qos
+
 
 JOINT_STATES = DeviceTopic(
-    "/orthosis/joint_states", "sensor_msgs/msg/JointState", "sample", "publish",
+    contract.JOINT_STATES_TOPIC, "publish",
     "one joint 'ankle': position rad (dorsiflexion +), velocity rad/s, effort = measured torque N·m; "
     "stamp = the time the sample was taken or received, on the wall clock; every sample (100 Hz default)",
 )
 HEEL_STRIKE = DeviceTopic(
-    "/orthosis/heel_strike", "std_msgs/msg/Header", "event", "publish",
+    contract.HEEL_STRIKE_TOPIC, "publish",
     "stamp = the time of the heel strike (not of its detection), frame_id 'ankle'; one per stride",
 )
 TOE_OFF = DeviceTopic(
-    "/orthosis/toe_off", "std_msgs/msg/Header", "event", "publish",
+    contract.TOE_OFF_TOPIC, "publish",
     "stamp = the time of the toe-off, frame_id 'ankle'; optional (no consumer needs it)",
 )
 TORQUE_COMMAND = DeviceTopic(
-    "/orthosis/torque_command", "sensor_msgs/msg/JointState", "sample", "subscribe",
+    contract.TORQUE_COMMAND_TOPIC, "subscribe",
     "one joint 'ankle': effort = requested torque N·m; position = θ_d the field presents (empty while "
     "transparent; a driver may ignore it); stamp = the stamp of the joint_states sample it answers",
 )
 DIAGNOSTICS = DeviceTopic(
-    "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "default", "publish",
+    contract.DIAGNOSTICS_TOPIC, "publish",
     "a status named with the node's fully qualified name, >= 1 Hz and at once on a fault; "
     "level ERROR while a fault is latched, its message naming the fault",
 )
 
 DEVICE_TOPICS: tuple[DeviceTopic, ...] = (JOINT_STATES, HEEL_STRIKE, TOE_OFF, TORQUE_COMMAND, DIAGNOSTICS)
 
-STOP = "/orthosis/stop"  #: std_srvs/Trigger: torque off and a latched fault
-ENABLE = "/orthosis/enable"  #: std_srvs/Trigger: clear latched faults whose cause is gone
-SET_TRANSPARENT = "/orthosis/set_transparent"  #: std_srvs/SetBool: exactly zero torque (true) or assist
-DEVICE_SERVICES: dict[str, str] = {
-    STOP: "std_srvs/srv/Trigger", ENABLE: "std_srvs/srv/Trigger", SET_TRANSPARENT: "std_srvs/srv/SetBool",
-}
+STOP = contract.STOP_SERVICE  #: std_srvs/Trigger: torque off and a latched fault
+ENABLE = contract.ENABLE_SERVICE  #: std_srvs/Trigger: clear latched faults whose cause is gone
+SET_TRANSPARENT = contract.SET_TRANSPARENT_SERVICE  #: std_srvs/SetBool: exactly zero torque (true) or assist
+DEVICE_SERVICES: dict[str, str] = {name: contract.SERVICES[name] for name in (STOP, ENABLE, SET_TRANSPARENT)}
 
 #: the parameters every driver declares (read by the kit from the running node), with what they bound
 SAFETY_PARAMETERS: dict[str, str] = {

@@ -20,9 +20,9 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["PROGRESS_TOPIC", "ProgressReporter", "FollowerGate"]
+from .contract import PROGRESS_TOPIC
 
-PROGRESS_TOPIC = "/lockstep/progress"
+__all__ = ["ProgressReporter", "FollowerGate"]
 
 
 class ProgressReporter:
@@ -31,11 +31,11 @@ class ProgressReporter:
     def __init__(self, node: Any, every: int = 20) -> None:
         from std_msgs.msg import Header
 
-        from .messages import EVENT_QOS, node_topic
+        from .messages import node_topic, topic_qos
 
         self._Header = Header
         self.name = node.get_name()
-        self.pub = node.create_publisher(Header, node_topic(PROGRESS_TOPIC), EVENT_QOS)
+        self.pub = node.create_publisher(Header, node_topic(PROGRESS_TOPIC), topic_qos(PROGRESS_TOPIC))
         self.every = max(1, int(every))
         self.count = 0
         self.last: Any = None  # newest stamp handled and not yet reported

@@ -1,5 +1,8 @@
 """Message plumbing shared by the nodes: QoS of the contract, stamps, JointState fields, joins.
 
+Which topic gets which profile is the topic contract's (:mod:`gait_common.contract`, a key per
+topic); the profiles themselves are built here, and :func:`topic_qos` gives a topic's.
+
 The QoS choices (DESIGN.md, "QoS"):
 - per-sample topics (`/orthosis/joint_states`, `/gait/phase`, `/orthosis/torque_command`, …):
   RELIABLE, KEEP_LAST 5000, VOLATILE. Lock-step, the learner and the bag need every sample. The
@@ -21,6 +24,7 @@ Names (DESIGN.md, "Namespaces"): every node creates its topics and services by r
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -28,12 +32,18 @@ from typing import Any, Generic, TypeVar
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from . import contract
 from .topic_layouts import Joints, MultiArray
 
 __all__ = [
     "SAMPLE_QOS",
     "EVENT_QOS",
     "LATCHED_QOS",
+    "DEFAULT_QOS",
+    "CLOCK_QOS",
+    "QOS",
+    "topic_qos",
+    "message_class",
     "stamp_ns",
     "stamp_s",
     "joint_state",
@@ -49,7 +59,7 @@ __all__ = [
 
 #: names that stay global whatever the node's namespace (ROS keeps them so: one clock per domain,
 #: the aggregators listen to /diagnostics, whose statuses carry the fully qualified node name)
-GLOBAL_TOPICS = frozenset({"/clock", "/rosout", "/parameter_events", "/diagnostics"})
+GLOBAL_TOPICS = frozenset({contract.CLOCK_TOPIC, "/rosout", "/parameter_events", contract.DIAGNOSTICS_TOPIC})
 
 
 def node_topic(name: str) -> str:
@@ -71,6 +81,29 @@ LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+#: the ROS default (what a depth of 10 gives): /diagnostics
+DEFAULT_QOS = QoSProfile(depth=10)
+#: the simulator's lock-step /clock: reliable, so that a recorder matching it loses no tick
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+#: the profile of each QoS key of gait_common.contract
+QOS: dict[str, QoSProfile] = {
+    "sample": SAMPLE_QOS, "event": EVENT_QOS, "latched": LATCHED_QOS, "default": DEFAULT_QOS, "clock": CLOCK_QOS,
+}
+
+
+def topic_qos(name: str) -> QoSProfile:
+    """The QoS profile of a contract topic (absolute name), as every publisher and subscriber uses it."""
+    return QOS[contract.topic(name).qos]
+
+
+def message_class(msgtype: str) -> Any:
+    """The rclpy message class of ``pkg/msg/Type``; ImportError, AttributeError or ValueError if
+    it is not installed or not of that form."""
+    pkg, kind, name = msgtype.split("/")
+    if kind != "msg":
+        raise ValueError(f"message type {msgtype!r}: expected pkg/msg/Type")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def stamp_ns(stamp: Any) -> int:
@@ -143,10 +176,8 @@ def stride_msg(stamp: Any, pairs: Sequence[tuple[str, str]], hardware_id: str = 
 def stride_pairs(msg: Any) -> list[tuple[str, str]]:
     """The key-values of a /gait/stride DiagnosticArray (rclpy's or rosbags'); ValueError if it has
     no status."""
-    from .topic_layouts import STRIDE_TOPIC
-
     if not msg.status:
-        raise ValueError(f"{STRIDE_TOPIC}: expected one status, got none")
+        raise ValueError(f"{contract.STRIDE_TOPIC}: expected one status, got none")
     return [(str(kv.key), str(kv.value)) for kv in msg.status[0].values]
 
 

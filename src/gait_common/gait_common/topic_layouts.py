@@ -23,14 +23,11 @@ from typing import Any
 
 import numpy as np
 
+from .contract import LANDSCAPE_TOPIC, PHASE_TOPIC, POLICY_TOPIC, STRIDE_TOPIC, TARGET_TOPIC
+
 __all__ = [
-    "LANDSCAPE_TOPIC",
     "PHASE_JOINT",
     "STRIDE_KEYS",
-    "PHASE_TOPIC",
-    "POLICY_TOPIC",
-    "STRIDE_TOPIC",
-    "TARGET_TOPIC",
     "Dim",
     "Joints",
     "MultiArray",
@@ -46,12 +43,6 @@ __all__ = [
     "encode_stride",
     "encode_target",
 ]
-
-LANDSCAPE_TOPIC = "/pi2aan/landscape"
-POLICY_TOPIC = "/pi2aan/stride_policy"
-TARGET_TOPIC = "/session/target_trajectory"
-PHASE_TOPIC = "/gait/phase"
-STRIDE_TOPIC = "/gait/stride"
 
 #: the joint of a /gait/phase sample: position φ, velocity ω
 PHASE_JOINT = "gait_phase"

@@ -26,10 +26,11 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
-from gait_common.messages import EVENT_QOS, SAMPLE_QOS, joints_msg, node_topic, stride_msg
+from gait_common.contract import DIAGNOSTICS_TOPIC, HEEL_STRIKE_TOPIC, JOINT_STATES_TOPIC, PHASE_TOPIC, STRIDE_TOPIC
+from gait_common.messages import joints_msg, node_topic, stride_msg, topic_qos
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
-from gait_common.topic_layouts import PHASE_TOPIC, STRIDE_TOPIC, encode_phase, encode_stride
+from gait_common.topic_layouts import encode_phase, encode_stride
 
 from .config import PhaseEstimatorConfig
 from .estimator import PhaseEstimator, stamp_to_seconds
@@ -59,11 +60,13 @@ class PhaseEstimatorNode(Node):
         # (1 s at 100 Hz, 0.25 s at 400 Hz) so that a consumer busy for a moment catches up
         # instead of dropping; a longer backlog would only make the output stale.
         # (the contract's SAMPLE_QOS / EVENT_QOS: RELIABLE, KEEP_LAST 100, VOLATILE)
-        self.pub = self.create_publisher(JointState, node_topic(PHASE_TOPIC), SAMPLE_QOS)
-        self.stride_pub = self.create_publisher(DiagnosticArray, node_topic(STRIDE_TOPIC), EVENT_QOS)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, node_topic("/orthosis/joint_states"), self.on_joint_state, SAMPLE_QOS)
-        self.create_subscription(Header, node_topic("/orthosis/heel_strike"), self.on_heel_strike, EVENT_QOS)
+        self.pub = self.create_publisher(JointState, node_topic(PHASE_TOPIC), topic_qos(PHASE_TOPIC))
+        self.stride_pub = self.create_publisher(DiagnosticArray, node_topic(STRIDE_TOPIC), topic_qos(STRIDE_TOPIC))
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC))
+        self.create_subscription(JointState, node_topic(JOINT_STATES_TOPIC), self.on_joint_state,
+                                 topic_qos(JOINT_STATES_TOPIC))
+        self.create_subscription(Header, node_topic(HEEL_STRIKE_TOPIC), self.on_heel_strike,
+                                 topic_qos(HEEL_STRIKE_TOPIC))
         self.counts = {
             "samples": 0,
             "published": 0,

@@ -40,6 +40,16 @@ import numpy as np
 
 from gait_common.cli import ArgumentParser, writable_folder
 from gait_common.config import ConfigError
+from gait_common.contract import (
+    EPOCH_COST_TOPIC,
+    HEEL_STRIKE_TOPIC,
+    JOINT_STATES_TOPIC,
+    LANDSCAPE_TOPIC,
+    MODE_TOPIC,
+    PLAN_TOPIC,
+    STATE_TOPIC,
+    TARGET_TOPIC,
+)
 
 from .closed_loop import ClosedLoop, load_closed_loop_config
 from .engine import Engine, EngineSpec, make_engine
@@ -187,7 +197,7 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
     from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as Header
     from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
 
-    from gait_common.topic_layouts import LANDSCAPE_TOPIC, TARGET_TOPIC, encode_landscape, encode_target
+    from gait_common.topic_layouts import encode_landscape, encode_target
     from orthosis_sim.stepper import event_stamp_ns, sample_stamp_ns
     from session_bag.cdr import joint_state_payloads
     from session_bag.layout import multiarray_record
@@ -204,12 +214,12 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
     next_report = [report_every]
     t_start = time.perf_counter()
     with BagWriter(bag_path, split_seconds=None, fsync=False) as w:
-        w.add_topic("/session/plan", "std_msgs/msg/String", latched=True)
-        w.add_topic("/session/state", "std_msgs/msg/String", latched=True)
+        w.add_topic(PLAN_TOPIC, "std_msgs/msg/String", latched=True)
+        w.add_topic(STATE_TOPIC, "std_msgs/msg/String", latched=True)
         w.add_topic(TARGET_TOPIC, "std_msgs/msg/Float64MultiArray", latched=True)
-        w.add_topic("/pi2aan/mode", "std_msgs/msg/String", latched=True)
+        w.add_topic(MODE_TOPIC, "std_msgs/msg/String", latched=True)
         loop = ClosedLoop(cfg, seed=seed)
-        w.write_msg("/session/plan", String(data=loop.plan.to_json()), 0)
+        w.write_msg(PLAN_TOPIC, String(data=loop.plan.to_json()), 0)
         # The 100 Hz joint states are most of the bag: they are buffered and written as blocks of
         # up to JS_BLOCK samples (cdr.joint_state_payloads + BagWriter.write_block). The other
         # messages are written as they happen, so within an MCAP file the topics interleave out of
@@ -222,7 +232,7 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
         def flush() -> None:
             if js[0]:
                 stamps = np.array(js[0], dtype=np.int64)
-                w.write_block("/orthosis/joint_states", "sensor_msgs/msg/JointState", stamps,
+                w.write_block(JOINT_STATES_TOPIC, "sensor_msgs/msg/JointState", stamps,
                               joint_state_payloads(stamps, np.array(js[1]), np.array(js[2]), np.array(js[3])))
                 for x in js:
                     x.clear()
@@ -250,14 +260,14 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
                     w.roll()
                 walked[0] = walked[0] or (bout is not None and bout.walking)
                 last_bout = bout
-                write("/session/state", String(data=bout.label if bout is not None else "rest"), ns)
+                write(STATE_TOPIC, String(data=bout.label if bout is not None else "rest"), ns)
             if not target_written and loop.target_done:
                 target_written = True
                 write(TARGET_TOPIC, multiarray_record(encode_target(np.radians(loop.impedance.target.samples_deg))), ns)
             if s.heel_strikes:
                 for h in s.heel_strikes:
                     hns = event_stamp_ns(h)
-                    write("/orthosis/heel_strike", Header(stamp=stamp(hns), frame_id="ankle"), hns)
+                    write(HEEL_STRIKE_TOPIC, Header(stamp=stamp(hns), frame_id="ankle"), hns)
             ns_(ns)
             pos_(s.angle_rad)
             vel_(s.velocity_rad_s)
@@ -269,9 +279,9 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
                     if e.kind == "landscape":
                         write(LANDSCAPE_TOPIC, multiarray_record(encode_landscape(*e.value)), ns)
                     elif e.kind == "J":
-                        write("/pi2aan/epoch_cost", Float64(data=float(e.value)), ns)
+                        write(EPOCH_COST_TOPIC, Float64(data=float(e.value)), ns)
                     elif e.kind == "mode":
-                        write("/pi2aan/mode", String(data=str(e.value)), ns)
+                        write(MODE_TOPIC, String(data=str(e.value)), ns)
                 written_events = len(events)
             if bout is not None and bout.assist:
                 n_T += 1

@@ -27,17 +27,34 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header, String
 
-from gait_common.lockstep import PROGRESS_TOPIC
-from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_state, joint_values, node_topic, stamp_ns
+from gait_common.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    HEEL_STRIKE_TOPIC,
+    INTENDED_ANGLE_TOPIC,
+    JOINT_STATES_TOPIC,
+    PLAN_TOPIC,
+    PROGRESS_TOPIC,
+    TARGET_TOPIC,
+    TOE_OFF_TOPIC,
+    TORQUE_COMMAND_TOPIC,
+    TRUE_PHASE_TOPIC,
+)
+from gait_common.messages import (
+    joint_state,
+    joint_values,
+    node_topic,
+    stamp_ns,
+    topic_qos,
+)
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
 from gait_common.plan import Plan
-from gait_common.topic_layouts import TARGET_TOPIC, MultiArray, decode_target
+from gait_common.topic_layouts import MultiArray, decode_target
 
 from .config import SimNodeConfig
 from .simulation import Simulation
@@ -56,9 +73,6 @@ Publishes /orthosis/joint_states, /orthosis/heel_strike, /orthosis/toe_off, /sim
 Parameters (node name orthosis_sim):
 """
 
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-
 def usage() -> str:
     lines = [USAGE]
     for name, meta in SimNodeConfig.describe().items():
@@ -76,17 +90,19 @@ class SimNode(Node):
         super().__init__("orthosis_sim")
         self.cfg = cfg = declare_config(self, SimNodeConfig)
         self.stepper = SimStepper(Simulation(cfg.sim_config(), seed=cfg.seed), StepperConfig.of(cfg))
-        self.pub_js = self.create_publisher(JointState, node_topic("/orthosis/joint_states"), SAMPLE_QOS)
-        self.pub_hs = self.create_publisher(Header, node_topic("/orthosis/heel_strike"), EVENT_QOS)
-        self.pub_to = self.create_publisher(Header, node_topic("/orthosis/toe_off"), EVENT_QOS)
-        self.pub_phase = self.create_publisher(JointState, node_topic("/sim/true_phase"), SAMPLE_QOS)
-        self.pub_int = self.create_publisher(JointState, node_topic("/sim/intended_angle"), SAMPLE_QOS)
-        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS) if cfg.lockstep else None
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, node_topic("/orthosis/torque_command"), self.on_command, SAMPLE_QOS)
-        self.create_subscription(String, node_topic("/session/plan"), self.on_plan, LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, node_topic(TARGET_TOPIC), self.on_target, LATCHED_QOS)
-        self.create_subscription(Header, node_topic(PROGRESS_TOPIC), self.on_progress, EVENT_QOS)
+        self.pub_js = self.create_publisher(JointState, node_topic(JOINT_STATES_TOPIC), topic_qos(JOINT_STATES_TOPIC))
+        self.pub_hs = self.create_publisher(Header, node_topic(HEEL_STRIKE_TOPIC), topic_qos(HEEL_STRIKE_TOPIC))
+        self.pub_to = self.create_publisher(Header, node_topic(TOE_OFF_TOPIC), topic_qos(TOE_OFF_TOPIC))
+        self.pub_phase = self.create_publisher(JointState, node_topic(TRUE_PHASE_TOPIC), topic_qos(TRUE_PHASE_TOPIC))
+        self.pub_int = self.create_publisher(JointState, node_topic(INTENDED_ANGLE_TOPIC),
+                                             topic_qos(INTENDED_ANGLE_TOPIC))
+        self.pub_clock = self.create_publisher(Clock, CLOCK_TOPIC, topic_qos(CLOCK_TOPIC)) if cfg.lockstep else None
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC))
+        self.create_subscription(JointState, node_topic(TORQUE_COMMAND_TOPIC), self.on_command,
+                                 topic_qos(TORQUE_COMMAND_TOPIC))
+        self.create_subscription(String, node_topic(PLAN_TOPIC), self.on_plan, topic_qos(PLAN_TOPIC))
+        self.create_subscription(Float64MultiArray, node_topic(TARGET_TOPIC), self.on_target, topic_qos(TARGET_TOPIC))
+        self.create_subscription(Header, node_topic(PROGRESS_TOPIC), self.on_progress, topic_qos(PROGRESS_TOPIC))
         self.start_timer = self.create_timer(0.02, self.try_start)
         self.create_timer(1.0, self.publish_diag)
 

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from gait_common.config import ConfigError
+from gait_common.contract import PLAN_TOPIC
 from gait_common.node_runtime import declare_config, ros_arguments, run_node
 from gait_common.params import NodeParams, read_params_file
 from safe_orthosis_driver.device_node import DeviceNode
@@ -92,7 +93,7 @@ class OslDriver(DeviceNode):
     def follow_plan(self, ankle: Any) -> None:
         from std_msgs.msg import String
 
-        from gait_common.messages import LATCHED_QOS, node_topic
+        from gait_common.messages import node_topic, topic_qos
         from gait_common.plan import Plan
 
         def on_plan(msg) -> None:
@@ -107,7 +108,7 @@ class OslDriver(DeviceNode):
             bout = self.plan.bout_at(t_s)
             return bout is not None and bout.walking
 
-        self.create_subscription(String, node_topic("/session/plan"), on_plan, LATCHED_QOS)
+        self.create_subscription(String, node_topic(PLAN_TOPIC), on_plan, topic_qos(PLAN_TOPIC))
         ankle.walking_at = walking_at
 
 

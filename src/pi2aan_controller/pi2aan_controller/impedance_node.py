@@ -26,10 +26,19 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
 
-from gait_common.messages import SAMPLE_QOS, joint_state, node_topic
+from gait_common.contract import (
+    DIAGNOSTICS_TOPIC,
+    GAIN_TOPIC,
+    LANDSCAPE_TOPIC,
+    POLICY_TOPIC,
+    REFERENCE_TOPIC,
+    SET_ENABLED_SERVICE,
+    TORQUE_COMMAND_TOPIC,
+)
+from gait_common.messages import joint_state, node_topic, topic_qos
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
-from gait_common.topic_layouts import LANDSCAPE_TOPIC, POLICY_TOPIC, MultiArray, decode_landscape, decode_policy
+from gait_common.topic_layouts import MultiArray, decode_landscape, decode_policy
 
 from .config import ImpedanceConfig, PolicyWaitConfig
 from .impedance_loop import ImpedanceLoop
@@ -54,14 +63,16 @@ class ImpedanceControllerNode(JoinedSampleInputs, Node):
         self.enabled = True  # /impedance/set_enabled; the plan decides per bout on top of this
         self.counts = {"samples": 0, "commands": 0, "dropped": 0, "policy_timeouts": 0, "fallback_samples": 0}
 
-        self.pub_cmd = self.create_publisher(JointState, node_topic("/orthosis/torque_command"), SAMPLE_QOS)
-        self.pub_ref = self.create_publisher(JointState, node_topic("/impedance/reference"), SAMPLE_QOS)
-        self.pub_gain = self.create_publisher(Float64, node_topic("/impedance/gain"), SAMPLE_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_cmd = self.create_publisher(JointState, node_topic(TORQUE_COMMAND_TOPIC),
+                                             topic_qos(TORQUE_COMMAND_TOPIC))
+        self.pub_ref = self.create_publisher(JointState, node_topic(REFERENCE_TOPIC), topic_qos(REFERENCE_TOPIC))
+        self.pub_gain = self.create_publisher(Float64, node_topic(GAIN_TOPIC), topic_qos(GAIN_TOPIC))
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC))
         self.init_inputs()
-        self.create_subscription(Float64MultiArray, node_topic(POLICY_TOPIC), self.on_policy, SAMPLE_QOS)
-        self.create_subscription(Float64MultiArray, node_topic(LANDSCAPE_TOPIC), self.on_landscape, SAMPLE_QOS)
-        self.create_service(SetBool, node_topic("/impedance/set_enabled"), self.on_set_enabled)
+        self.create_subscription(Float64MultiArray, node_topic(POLICY_TOPIC), self.on_policy, topic_qos(POLICY_TOPIC))
+        self.create_subscription(Float64MultiArray, node_topic(LANDSCAPE_TOPIC), self.on_landscape,
+                                 topic_qos(LANDSCAPE_TOPIC))
+        self.create_service(SetBool, node_topic(SET_ENABLED_SERVICE), self.on_set_enabled)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0, self.publish_diagnostics, clock=steady)
         if self.wait_cfg.wait_for_policy:

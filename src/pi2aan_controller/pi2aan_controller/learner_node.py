@@ -22,10 +22,18 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from gait_common.config import Config, param
-from gait_common.messages import LATCHED_QOS, SAMPLE_QOS, multiarray_msg, node_topic
+from gait_common.contract import (
+    DIAGNOSTICS_TOPIC,
+    EPOCH_COST_TOPIC,
+    LANDSCAPE_TOPIC,
+    MODE_TOPIC,
+    POLICY_TOPIC,
+    RESET_SERVICE,
+)
+from gait_common.messages import multiarray_msg, node_topic, topic_qos
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
-from gait_common.topic_layouts import LANDSCAPE_TOPIC, POLICY_TOPIC, encode_landscape, encode_policy
+from gait_common.topic_layouts import encode_landscape, encode_policy
 
 from .config import PI2AANConfig
 from .learner import load_learner
@@ -62,13 +70,14 @@ class LearnerNode(JoinedSampleInputs, Node):
             self.get_logger().info(f"learner state restored from {self.state_path}")
         self.counts = {"samples": 0, "strides_used": 0, "strides_skipped": 0, "updates": 0, "dropped": 0}
 
-        self.pub_policy = self.create_publisher(Float64MultiArray, node_topic(POLICY_TOPIC), SAMPLE_QOS)
-        self.pub_landscape = self.create_publisher(Float64MultiArray, node_topic(LANDSCAPE_TOPIC), SAMPLE_QOS)
-        self.pub_cost = self.create_publisher(Float64, node_topic("/pi2aan/epoch_cost"), SAMPLE_QOS)
-        self.pub_mode = self.create_publisher(String, node_topic("/pi2aan/mode"), LATCHED_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_policy = self.create_publisher(Float64MultiArray, node_topic(POLICY_TOPIC), topic_qos(POLICY_TOPIC))
+        self.pub_landscape = self.create_publisher(Float64MultiArray, node_topic(LANDSCAPE_TOPIC),
+                                                   topic_qos(LANDSCAPE_TOPIC))
+        self.pub_cost = self.create_publisher(Float64, node_topic(EPOCH_COST_TOPIC), topic_qos(EPOCH_COST_TOPIC))
+        self.pub_mode = self.create_publisher(String, node_topic(MODE_TOPIC), topic_qos(MODE_TOPIC))
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC))
         self.init_inputs()
-        self.create_service(Trigger, node_topic("/pi2aan/reset"), self.on_reset)
+        self.create_service(Trigger, node_topic(RESET_SERVICE), self.on_reset)
         self.create_timer(1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def set_target(self, samples: np.ndarray) -> None:

@@ -12,27 +12,17 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
+from gait_common.contract import JOINT_STATES_TOPIC, PHASE_TOPIC, PLAN_TOPIC, STRIDE_TOPIC, TARGET_TOPIC
 from gait_common.messages import (
-    EVENT_QOS,
-    LATCHED_QOS,
-    SAMPLE_QOS,
     StampJoin,
     joint_values,
     node_topic,
     stamp_ns,
     stride_pairs,
+    topic_qos,
 )
 from gait_common.plan import Plan
-from gait_common.topic_layouts import (
-    PHASE_TOPIC,
-    STRIDE_TOPIC,
-    TARGET_TOPIC,
-    MultiArray,
-    StrideTrack,
-    decode_phase,
-    decode_stride,
-    decode_target,
-)
+from gait_common.topic_layouts import MultiArray, StrideTrack, decode_phase, decode_stride, decode_target
 
 
 def named(topic: str, exc: Exception) -> str:
@@ -51,11 +41,12 @@ class JoinedSampleInputs:
         self.problems: list[str] = []
         self.counts.setdefault("samples", 0)
         self.counts.setdefault("dropped", 0)
-        self.create_subscription(JointState, node_topic("/orthosis/joint_states"), self.on_joint_states, SAMPLE_QOS)
-        self.create_subscription(DiagnosticArray, node_topic(STRIDE_TOPIC), self.on_stride, EVENT_QOS)
-        self.create_subscription(JointState, node_topic(PHASE_TOPIC), self.on_phase, SAMPLE_QOS)
-        self.create_subscription(Float64MultiArray, node_topic(TARGET_TOPIC), self.on_target, LATCHED_QOS)
-        self.create_subscription(String, node_topic("/session/plan"), self.on_plan, LATCHED_QOS)
+        self.create_subscription(JointState, node_topic(JOINT_STATES_TOPIC), self.on_joint_states,
+                                 topic_qos(JOINT_STATES_TOPIC))
+        self.create_subscription(DiagnosticArray, node_topic(STRIDE_TOPIC), self.on_stride, topic_qos(STRIDE_TOPIC))
+        self.create_subscription(JointState, node_topic(PHASE_TOPIC), self.on_phase, topic_qos(PHASE_TOPIC))
+        self.create_subscription(Float64MultiArray, node_topic(TARGET_TOPIC), self.on_target, topic_qos(TARGET_TOPIC))
+        self.create_subscription(String, node_topic(PLAN_TOPIC), self.on_plan, topic_qos(PLAN_TOPIC))
 
     def drop(self, what: str) -> None:
         self.counts["dropped"] += 1

@@ -24,15 +24,12 @@ from std_srvs.srv import SetBool, Trigger
 
 from gait_common import device_contract as dc
 from gait_common.config import ConfigError
-from gait_common.messages import EVENT_QOS, SAMPLE_QOS, joint_values, node_topic, stamp_s
+from gait_common.messages import joint_values, node_topic, stamp_s, topic_qos
 from gait_common.node_runtime import diagnostic_status, publish_diagnostics
 
 from .driver_core import Sample
 
 __all__ = ["DeviceCore", "DeviceNode"]
-
-QOS = {"sample": SAMPLE_QOS, "event": EVENT_QOS, "default": 10}
-
 
 class DeviceCore(Protocol):
     """What a driver core offers its node (every ``now``/``clock`` on the node's ROS clock)."""
@@ -47,10 +44,6 @@ class DeviceCore(Protocol):
     def set_transparent(self, transparent: bool, now: float) -> None: ...
     def diagnostics(self) -> tuple[int, str, dict[str, object]]: ...
     def close(self) -> None: ...
-
-
-def _qos(topic: dc.DeviceTopic):
-    return QOS[topic.qos]
 
 
 class DeviceNode(Node):
@@ -69,13 +62,14 @@ class DeviceNode(Node):
         self.core = core
         self.wait_s = wait_s
         self.lock = threading.Lock()
-        self.pub_js = self.create_publisher(JointState, node_topic(dc.JOINT_STATES.name), _qos(dc.JOINT_STATES))
-        self.pub_hs = self.create_publisher(Header, node_topic(dc.HEEL_STRIKE.name), _qos(dc.HEEL_STRIKE))
-        self.pub_to = self.create_publisher(Header, node_topic(dc.TOE_OFF.name), _qos(dc.TOE_OFF))
-        self.pub_diag = self.create_publisher(DiagnosticArray, dc.DIAGNOSTICS.name, _qos(dc.DIAGNOSTICS))
+        self.pub_js = self.create_publisher(JointState, node_topic(dc.JOINT_STATES.name),
+                                            topic_qos(dc.JOINT_STATES.name))
+        self.pub_hs = self.create_publisher(Header, node_topic(dc.HEEL_STRIKE.name), topic_qos(dc.HEEL_STRIKE.name))
+        self.pub_to = self.create_publisher(Header, node_topic(dc.TOE_OFF.name), topic_qos(dc.TOE_OFF.name))
+        self.pub_diag = self.create_publisher(DiagnosticArray, dc.DIAGNOSTICS.name, topic_qos(dc.DIAGNOSTICS.name))
         self.diag_lock = threading.Lock()
         self.create_subscription(JointState, node_topic(dc.TORQUE_COMMAND.name), self.on_command,
-                                 _qos(dc.TORQUE_COMMAND))
+                                 topic_qos(dc.TORQUE_COMMAND.name))
         self.create_service(Trigger, node_topic(dc.STOP), self.on_stop)
         self.create_service(Trigger, node_topic(dc.ENABLE), self.on_enable)
         self.create_service(SetBool, node_topic(dc.SET_TRANSPARENT), self.on_set_transparent)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import threading
 
+from gait_common.contract import PLAN_TOPIC
+
 __all__ = ["PlanFollower"]
 
 
@@ -22,7 +24,7 @@ class PlanFollower:
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
-        from gait_common.messages import LATCHED_QOS, node_topic
+        from gait_common.messages import node_topic, topic_qos
 
         self._rclpy = rclpy
         self.context = rclpy.Context()
@@ -30,7 +32,7 @@ class PlanFollower:
         self.node = rclpy.create_node("board_emulator", context=self.context)
         self.plan = None
         self.bad_plans = 0
-        self.node.create_subscription(String, node_topic("/session/plan"), self._on_plan, LATCHED_QOS)
+        self.node.create_subscription(String, node_topic(PLAN_TOPIC), self._on_plan, topic_qos(PLAN_TOPIC))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, name="board_emulator-plan", daemon=True)

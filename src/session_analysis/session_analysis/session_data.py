@@ -10,22 +10,32 @@ from typing import Any
 
 import numpy as np
 
+from gait_common.contract import (
+    EPOCH_COST_TOPIC,
+    HEEL_STRIKE_TOPIC,
+    JOINT_STATES_TOPIC,
+    LANDSCAPE_TOPIC,
+    MODE_TOPIC,
+    PLAN_TOPIC,
+    STATE_TOPIC,
+    TARGET_TOPIC,
+)
 from gait_common.plan import Plan
-from gait_common.topic_layouts import LANDSCAPE_TOPIC, TARGET_TOPIC, MultiArray, decode_landscape, decode_target
+from gait_common.topic_layouts import MultiArray, decode_landscape, decode_target
 from session_bag.cdr import decode_joint_position, joint_position_offset
 from session_bag.layout import BagError, typestore
 from session_bag.reader import DamagedBagError, bag_files, custom_data, open_bag
 from session_bag.scan import Records, ScanError, scan
 
 TOPICS = (
-    "/session/plan",
+    PLAN_TOPIC,
     TARGET_TOPIC,
-    "/orthosis/joint_states",
-    "/orthosis/heel_strike",
+    JOINT_STATES_TOPIC,
+    HEEL_STRIKE_TOPIC,
     LANDSCAPE_TOPIC,
-    "/pi2aan/epoch_cost",
-    "/pi2aan/mode",
-    "/session/state",
+    EPOCH_COST_TOPIC,
+    MODE_TOPIC,
+    STATE_TOPIC,
 )
 
 
@@ -81,7 +91,7 @@ def load_session(path: str | Path, skip_damaged: bool = False) -> SessionData:
     if found is not None:
         c = _Collector.checked(path, found.topics, found.message_count)
         for topic, rec in found.records.items():
-            if topic == "/orthosis/joint_states":
+            if topic == JOINT_STATES_TOPIC:
                 c.add_joint_states(rec)
                 continue
             for k in range(len(rec)):
@@ -126,7 +136,7 @@ class _Collector:
         """A collector for a bag that has messages and the topics every session has."""
         if message_count == 0:
             raise BagError(f"{path}: the bag is empty (no messages)")
-        missing = [t for t in ("/session/plan", "/orthosis/joint_states", "/orthosis/heel_strike") if t not in topics]
+        missing = [t for t in (PLAN_TOPIC, JOINT_STATES_TOPIC, HEEL_STRIKE_TOPIC) if t not in topics]
         if missing:
             raise BagError(
                 f"{path}: not a PI²-AAN session bag: it has no {', '.join(missing)} "
@@ -139,7 +149,7 @@ class _Collector:
 
     def add_joint_states(self, rec: Records) -> None:
         """All joint states at once: the rows with the first one's layout column-wise, the rest one by one."""
-        topic = "/orthosis/joint_states"
+        topic = JOINT_STATES_TOPIC
         n = len(rec)
         if n == 0:
             return
@@ -182,7 +192,7 @@ class _Collector:
                 off = joint_position_offset(data) if got is not None else None
                 self.layout = (bytes(data[12:off]), off) if off is not None else None
             except (ValueError, struct.error):
-                msg = self.store.deserialize_cdr(data, self.msgtypes["/orthosis/joint_states"])
+                msg = self.store.deserialize_cdr(data, self.msgtypes[JOINT_STATES_TOPIC])
                 got = ((_stamp(msg.header), float(msg.position[list(msg.name).index("ankle")]))
                        if "ankle" in msg.name else None)
         except (BagError, KeyError):
@@ -197,7 +207,7 @@ class _Collector:
         """One message of any topic, in bag order."""
         t_bag = stamp_ns * 1e-9
         try:
-            if topic == "/orthosis/joint_states":
+            if topic == JOINT_STATES_TOPIC:
                 got = self._joint_state(data)
                 if got is None:
                     self.drop(topic)
@@ -206,23 +216,23 @@ class _Collector:
                     self.th.append(got[1])
                 return
             msg = self.store.deserialize_cdr(data, self.msgtypes[topic])
-            if topic == "/orthosis/heel_strike":
+            if topic == HEEL_STRIKE_TOPIC:
                 self.hs.append(_stamp(msg))
-            elif topic == "/session/plan":
+            elif topic == PLAN_TOPIC:
                 self.plan_text = msg.data
             elif topic == TARGET_TOPIC:
                 self.targets.append((t_bag, decode_target(MultiArray.of(msg))))  # ValueError: dropped
             elif topic == LANDSCAPE_TOPIC:
                 w, g = decode_landscape(MultiArray.of(msg))
                 self.landscapes.append((t_bag, w, g))
-            elif topic == "/pi2aan/epoch_cost":
+            elif topic == EPOCH_COST_TOPIC:
                 if math.isfinite(msg.data):
                     self.costs.append((t_bag, float(msg.data)))
                 else:
                     self.drop(topic)
-            elif topic == "/session/state":
+            elif topic == STATE_TOPIC:
                 self.states.append((t_bag, str(msg.data)))
-            elif topic == "/pi2aan/mode":
+            elif topic == MODE_TOPIC:
                 if msg.data in ("intervention", "compliance"):
                     self.modes.append((t_bag, msg.data))
                 else:

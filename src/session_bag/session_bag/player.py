@@ -10,6 +10,7 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 
 from gait_common.config import Config, ConfigError, param
+from gait_common.contract import CLOCK_TOPIC
 
 from .reader import BagReader
 
@@ -58,7 +59,7 @@ def schedule(
     reader: BagReader,
     rate: float = 1.0,
     start_offset_s: float = 0.0,
-    skip_topics: Iterable[str] = ("/clock",),
+    skip_topics: Iterable[str] = (CLOCK_TOPIC,),
 ) -> Iterator[Due]:
     """Messages in bag-time order with their due wall offsets: (stamp − first) / rate.
 

@@ -26,14 +26,14 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from gait_common.config import ConfigError
-from gait_common.messages import node_topic
+from gait_common.contract import CLOCK_TOPIC
+from gait_common.messages import message_class, node_topic
 from gait_common.node_runtime import declare_config, run_node
 from gait_common.params import NodeParams
 
 from .layout import BagError
 from .player import PlayerConfig, schedule
 from .reader import open_bag
-from .recorder_node import _msg_class
 
 #: what the node declares
 PARAMETERS = NodeParams("session_player", ((PlayerConfig, ""),))
@@ -62,10 +62,10 @@ class SessionPlayer(Node):
             raise ConfigError(f"parameter 'bag': {exc}") from None
         self.pubs: dict[str, Any] = {}
         for topic, msgtype in self.reader.topics.items():
-            if topic == "/clock" and self.cfg.publish_clock:
+            if topic == CLOCK_TOPIC and self.cfg.publish_clock:
                 continue
             try:
-                cls = _msg_class(msgtype)
+                cls = message_class(msgtype)
             except (ImportError, AttributeError, ValueError):
                 self.get_logger().warning(f"{topic}: type {msgtype} not installed; not replayed")
                 continue
@@ -73,7 +73,7 @@ class SessionPlayer(Node):
             self.pubs[topic] = self.create_publisher(cls, node_topic(topic), self._qos(topic))
         # /clock keeps as many ticks as the streams keep messages (reliable, depth STREAM_DEPTH): with a
         # depth of 10 a reader that fell 10 ticks behind on a loaded machine lost ticks (issue 27)
-        self.clock_pub = (self.create_publisher(Clock, "/clock", STREAM_DEPTH) if self.cfg.publish_clock
+        self.clock_pub = (self.create_publisher(Clock, CLOCK_TOPIC, STREAM_DEPTH) if self.cfg.publish_clock
                           else None)
         self.published = 0
         self._stop = threading.Event()
@@ -94,7 +94,7 @@ class SessionPlayer(Node):
     def _all_publishers(self) -> dict[str, Any]:
         pubs = dict(self.pubs)
         if self.clock_pub is not None:
-            pubs["/clock"] = self.clock_pub
+            pubs[CLOCK_TOPIC] = self.clock_pub
         return pubs
 
     def _subscribers_matched(self) -> bool:
@@ -145,7 +145,7 @@ class SessionPlayer(Node):
                 self.get_logger().warning(f"{topic}: messages not acknowledged within {self.cfg.ack_timeout_s} s")
 
     def _play(self) -> None:
-        skip = ("/clock",) if self.cfg.publish_clock else ()
+        skip = (CLOCK_TOPIC,) if self.cfg.publish_clock else ()
         if not self._wait_for_subscribers():
             return
         t0 = time.monotonic()

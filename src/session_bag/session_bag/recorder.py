@@ -1,4 +1,4 @@
-"""What the session recorder records, and where: the topic contract of DESIGN.md, no rclpy.
+"""What the session recorder records, and where: the topics of gait_common.contract, no rclpy.
 
 The node (:mod:`session_bag.recorder_node`) subscribes each of these topics as raw CDR
 (reliable; transient-local for the latched ones), records the QoS its publishers offer as the
@@ -14,12 +14,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from gait_common import contract
 from gait_common.config import Config, ConfigError, load_params_file, param
+from gait_common.contract import STATE_TOPIC
 
 #: the topic whose value starts a new MCAP file (split_by_bout); which of its values are walking
 #: bouts the plan on PLAN_TOPIC says, and before a plan is seen, every value but NOT_BOUTS
-BOUT_TOPIC = "/session/state"
-PLAN_TOPIC = "/session/plan"
+BOUT_TOPIC = STATE_TOPIC
 NOT_BOUTS = ("", "waiting", "done", "break", "rest")
 
 
@@ -32,7 +33,7 @@ def walking_bouts(plan_json: str) -> set[str] | None:
     except (ValueError, TypeError, KeyError):
         return None
 
-__all__ = ["BOUT_TOPIC", "CONTRACT", "NOT_BOUTS", "PLAN_TOPIC", "RecorderConfig", "TopicSpec", "bag_path",
+__all__ = ["BOUT_TOPIC", "CONTRACT", "NOT_BOUTS", "RecorderConfig", "TopicSpec", "bag_path",
            "load_recorder_params", "topic_specs", "walking_bouts"]
 
 
@@ -47,29 +48,15 @@ class TopicSpec:
     match_publisher: bool = False  # subscribe once a publisher is discovered, with its QoS
 
 
-#: The topics of DESIGN.md, "Topics".
-CONTRACT: tuple[TopicSpec, ...] = (
-    TopicSpec("/session/plan", "std_msgs/msg/String", latched=True),
-    TopicSpec("/session/state", "std_msgs/msg/String", latched=True),
-    TopicSpec("/session/target_trajectory", "std_msgs/msg/Float64MultiArray", latched=True),
-    TopicSpec("/pi2aan/mode", "std_msgs/msg/String", latched=True),
-    TopicSpec("/orthosis/joint_states", "sensor_msgs/msg/JointState"),
-    TopicSpec("/orthosis/heel_strike", "std_msgs/msg/Header"),
-    TopicSpec("/orthosis/toe_off", "std_msgs/msg/Header"),
-    TopicSpec("/gait/phase", "sensor_msgs/msg/JointState"),
-    TopicSpec("/gait/stride", "diagnostic_msgs/msg/DiagnosticArray"),
-    TopicSpec("/orthosis/torque_command", "sensor_msgs/msg/JointState"),
-    TopicSpec("/impedance/reference", "sensor_msgs/msg/JointState"),
-    TopicSpec("/impedance/gain", "std_msgs/msg/Float64"),
-    TopicSpec("/pi2aan/stride_policy", "std_msgs/msg/Float64MultiArray"),
-    TopicSpec("/pi2aan/landscape", "std_msgs/msg/Float64MultiArray"),
-    TopicSpec("/pi2aan/epoch_cost", "std_msgs/msg/Float64"),
-    TopicSpec("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray"),
-    # /clock writers differ (a simulator's reliable one, rclpy's best-effort readers): subscribe
-    # with the QoS its publisher offers, so that a reliable /clock is recorded without loss.
-    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", best_effort=True, match_publisher=True),
-    TopicSpec("/sim/true_phase", "sensor_msgs/msg/JointState"),
-    TopicSpec("/sim/intended_angle", "sensor_msgs/msg/JointState"),
+#: /clock writers differ (a simulator's reliable one, rclpy's best-effort readers): subscribe
+#: with the QoS its publisher offers, so that a reliable /clock is recorded without loss.
+_MATCH_PUBLISHER = frozenset({contract.CLOCK_TOPIC})
+
+#: The recorded topics of the contract (gait_common.contract.TOPICS), as the recorder subscribes them.
+CONTRACT: tuple[TopicSpec, ...] = tuple(
+    TopicSpec(t.name, t.type, latched=t.qos == "latched", best_effort=t.name in _MATCH_PUBLISHER,
+              match_publisher=t.name in _MATCH_PUBLISHER)
+    for t in contract.TOPICS if t.recorded
 )
 
 _TOPIC_RE = re.compile(r"^/[A-Za-z_][A-Za-z0-9_/]*$")

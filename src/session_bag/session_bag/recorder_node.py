@@ -10,7 +10,6 @@ complete chunk of the open file.
 
 from __future__ import annotations
 
-import importlib
 import struct
 import sys
 import time
@@ -23,8 +22,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from gait_common.config import ConfigError
+from gait_common.contract import DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, PHASE_TOPIC, PLAN_TOPIC, TORQUE_COMMAND_TOPIC
 from gait_common.lockstep import ProgressReporter
-from gait_common.messages import node_topic
+from gait_common.messages import message_class, node_topic, topic_qos
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
 
@@ -32,7 +32,6 @@ from .layout import BagError, latched_qos, qos_from_graph, volatile_qos
 from .recorder import (
     BOUT_TOPIC,
     NOT_BOUTS,
-    PLAN_TOPIC,
     RecorderConfig,
     TopicSpec,
     bag_path,
@@ -62,13 +61,8 @@ parameters (section session_recorder:):
 
 #: per-sample topics of the control path: the recorder says ready (gait_common.lockstep) once
 #: it is matched with a publisher of each, so that a lock-step session does not start without them
-CONTROL_PATH_TOPICS = ("/orthosis/joint_states", "/gait/phase", "/orthosis/torque_command")
+CONTROL_PATH_TOPICS = (JOINT_STATES_TOPIC, PHASE_TOPIC, TORQUE_COMMAND_TOPIC)
 READY_TIMEOUT_S = 10.0
-
-
-def _msg_class(msgtype: str) -> Any:
-    pkg, _, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def _cdr_string(data: bytes) -> str | None:
@@ -115,7 +109,7 @@ class SessionRecorder(Node):
             else:
                 self._pending.append(spec)
         self._chunks_seen = -1
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC))
         self.create_timer(self.cfg.chunk_seconds, self._wall_flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(1.0, self._diagnostics)
         self.create_timer(self.cfg.discovery_period_s, self._discover)
@@ -138,7 +132,7 @@ class SessionRecorder(Node):
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
         try:
-            cls = _msg_class(spec.msgtype)
+            cls = message_class(spec.msgtype)
         except (ImportError, AttributeError, ValueError):
             self.get_logger().error(f"topic {spec.topic}: message type {spec.msgtype!r} is not installed; not recorded")
             return
@@ -193,7 +187,7 @@ class SessionRecorder(Node):
         try:
             self.writer.write(topic, msgtype, self.get_clock().now().nanoseconds, data)
             self.counts[topic] += 1
-            if topic == "/orthosis/joint_states" and len(data) >= 12:
+            if topic == JOINT_STATES_TOPIC and len(data) >= 12:
                 # lock-step flow control: the stamp is the first field after the CDR header
                 sec, nanosec = struct.unpack_from("<iI", data, 4)
                 self._progress.processed(Time(sec=sec, nanosec=nanosec))

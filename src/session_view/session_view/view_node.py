@@ -20,7 +20,27 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Header, String
 
 from gait_common.config import ConfigError
-from gait_common.messages import EVENT_QOS, LATCHED_QOS, SAMPLE_QOS, joint_values, node_topic, stamp_ns, stride_pairs
+from gait_common.contract import (
+    DIAGNOSTICS_TOPIC,
+    EPOCH_COST_TOPIC,
+    HEEL_STRIKE_TOPIC,
+    JOINT_STATES_TOPIC,
+    LANDSCAPE_TOPIC,
+    MODE_TOPIC,
+    PHASE_TOPIC,
+    PLAN_TOPIC,
+    STATE_TOPIC,
+    STRIDE_TOPIC,
+    TARGET_TOPIC,
+    TORQUE_COMMAND_TOPIC,
+)
+from gait_common.messages import (
+    joint_values,
+    node_topic,
+    stamp_ns,
+    stride_pairs,
+    topic_qos,
+)
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
 from gait_common.progress import ProgressLine
@@ -60,21 +80,21 @@ class ViewNode(Node):
         # the graph's own nodes, never the view (a view counted there could start a session before
         # the estimator or the learner listens)
         self.joint_states_sub: Any = None
-        sub(JointState, node_topic("/gait/phase"), self.on_phase, SAMPLE_QOS)
-        sub(JointState, node_topic("/orthosis/torque_command"),
-            self.ankle("/orthosis/torque_command", "effort", self.view.on_command), SAMPLE_QOS)
-        sub(Header, node_topic("/orthosis/heel_strike"), self.on_heel_strike, EVENT_QOS)
-        sub(DiagnosticArray, node_topic("/gait/stride"), self.on_stride, EVENT_QOS)
-        sub(Float64, node_topic("/pi2aan/epoch_cost"), self.guard("/pi2aan/epoch_cost", self.view.on_cost), 100)
-        sub(Float64MultiArray, node_topic("/pi2aan/landscape"),
-            self.guard("/pi2aan/landscape", self.view.on_landscape, MultiArray.of), 100)
-        sub(String, node_topic("/pi2aan/mode"), self.guard("/pi2aan/mode", self.view.on_mode), LATCHED_QOS)
-        sub(String, node_topic("/session/plan"), self.guard("/session/plan", self.view.on_plan), LATCHED_QOS)
-        sub(String, node_topic("/session/state"), self.guard("/session/state", self.view.on_state), LATCHED_QOS)
-        sub(Float64MultiArray, node_topic("/session/target_trajectory"),
-            self.guard("/session/target_trajectory", self.view.on_target, MultiArray.of), LATCHED_QOS)
-        sub(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        sub(JointState, node_topic(PHASE_TOPIC), self.on_phase, topic_qos(PHASE_TOPIC))
+        sub(JointState, node_topic(TORQUE_COMMAND_TOPIC),
+            self.ankle(TORQUE_COMMAND_TOPIC, "effort", self.view.on_command), topic_qos(TORQUE_COMMAND_TOPIC))
+        sub(Header, node_topic(HEEL_STRIKE_TOPIC), self.on_heel_strike, topic_qos(HEEL_STRIKE_TOPIC))
+        sub(DiagnosticArray, node_topic(STRIDE_TOPIC), self.on_stride, topic_qos(STRIDE_TOPIC))
+        sub(Float64, node_topic(EPOCH_COST_TOPIC), self.guard(EPOCH_COST_TOPIC, self.view.on_cost), 100)
+        sub(Float64MultiArray, node_topic(LANDSCAPE_TOPIC),
+            self.guard(LANDSCAPE_TOPIC, self.view.on_landscape, MultiArray.of), 100)
+        sub(String, node_topic(MODE_TOPIC), self.guard(MODE_TOPIC, self.view.on_mode), topic_qos(MODE_TOPIC))
+        sub(String, node_topic(PLAN_TOPIC), self.guard(PLAN_TOPIC, self.view.on_plan), topic_qos(PLAN_TOPIC))
+        sub(String, node_topic(STATE_TOPIC), self.guard(STATE_TOPIC, self.view.on_state), topic_qos(STATE_TOPIC))
+        sub(Float64MultiArray, node_topic(TARGET_TOPIC),
+            self.guard(TARGET_TOPIC, self.view.on_target, MultiArray.of), topic_qos(TARGET_TOPIC))
+        sub(DiagnosticArray, DIAGNOSTICS_TOPIC, self.on_diagnostics, topic_qos(DIAGNOSTICS_TOPIC))
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC))
         period = 1.0 / self.cfg.update_hz
         self.server = PageServer(make_document(FrameCache(self.view.frame, period), int(period * 1000)),
                                  self.cfg.address, self.cfg.port)
@@ -118,12 +138,12 @@ class ViewNode(Node):
         try:
             phi = decode_phase(msg.name, msg.position)
         except ValueError as exc:
-            return self.dropped("/gait/phase", exc)
+            return self.dropped(PHASE_TOPIC, exc)
         self.view.on_phase(stamp_ns(msg.header.stamp), phi)
         if self.joint_states_sub is None:
             self.joint_states_sub = self.create_subscription(
-                JointState, node_topic("/orthosis/joint_states"),
-                self.ankle("/orthosis/joint_states", "position", self.view.on_sample), SAMPLE_QOS)
+                JointState, node_topic(JOINT_STATES_TOPIC),
+                self.ankle(JOINT_STATES_TOPIC, "position", self.view.on_sample), topic_qos(JOINT_STATES_TOPIC))
 
     def on_heel_strike(self, msg: Header) -> None:
         self.view.on_heel_strike(stamp_ns(msg.stamp))
@@ -132,7 +152,7 @@ class ViewNode(Node):
         try:
             k, valid = decode_stride(stride_pairs(msg))
         except ValueError as exc:
-            return self.dropped("/gait/stride", exc)
+            return self.dropped(STRIDE_TOPIC, exc)
         self.view.on_stride(k, valid)
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:

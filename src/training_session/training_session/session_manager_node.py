@@ -26,21 +26,30 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Header, String
 
-from gait_common.lockstep import PROGRESS_TOPIC, FollowerGate
+from gait_common.contract import (
+    DIAGNOSTICS_TOPIC,
+    EPOCH_COST_TOPIC,
+    HEEL_STRIKE_TOPIC,
+    JOINT_STATES_TOPIC,
+    MODE_TOPIC,
+    PLAN_TOPIC,
+    PROGRESS_TOPIC,
+    STATE_TOPIC,
+    TARGET_TOPIC,
+)
+from gait_common.lockstep import FollowerGate
 from gait_common.messages import (
-    EVENT_QOS,
-    LATCHED_QOS,
-    SAMPLE_QOS,
     joint_values,
     multiarray_msg,
     node_topic,
     stamp_ns,
     stamp_s,
+    topic_qos,
 )
 from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
 from gait_common.progress import ProgressLine
-from gait_common.topic_layouts import TARGET_TOPIC, encode_target
+from gait_common.topic_layouts import encode_target
 
 from .progress import SessionProgress
 from .protocol import PROFILES, ProfileConfig, SessionConfig
@@ -83,24 +92,28 @@ class SessionManagerNode(Node):
         self.finished = False
         self.error = ""
 
-        self.pub_plan = self.create_publisher(String, node_topic("/session/plan"), LATCHED_QOS)
-        self.pub_state = self.create_publisher(String, node_topic("/session/state"), LATCHED_QOS)
-        self.pub_target = self.create_publisher(Float64MultiArray, node_topic(TARGET_TOPIC), LATCHED_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, node_topic("/orthosis/joint_states"), self.on_joint_states, SAMPLE_QOS)
-        self.create_subscription(Header, node_topic("/orthosis/heel_strike"), self.on_heel_strike, EVENT_QOS)
+        self.pub_plan = self.create_publisher(String, node_topic(PLAN_TOPIC), topic_qos(PLAN_TOPIC))
+        self.pub_state = self.create_publisher(String, node_topic(STATE_TOPIC), topic_qos(STATE_TOPIC))
+        self.pub_target = self.create_publisher(Float64MultiArray, node_topic(TARGET_TOPIC), topic_qos(TARGET_TOPIC))
+        self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC))
+        self.create_subscription(JointState, node_topic(JOINT_STATES_TOPIC), self.on_joint_states,
+                                 topic_qos(JOINT_STATES_TOPIC))
+        self.create_subscription(Header, node_topic(HEEL_STRIKE_TOPIC), self.on_heel_strike,
+                                 topic_qos(HEEL_STRIKE_TOPIC))
         # The end of the session waits for the followers (the recorder) to have handled the last
         # sample: the nodes are stopped right after the manager exits, and what a stopped
         # publisher had not yet delivered would be missing from the bag.
         self.followers = FollowerGate([f.strip() for f in self.cfg.followers.split(",") if f.strip()], 0.0)
-        self.create_subscription(Header, node_topic(PROGRESS_TOPIC), self.followers.on_progress, EVENT_QOS)
+        self.create_subscription(Header, node_topic(PROGRESS_TOPIC), self.followers.on_progress,
+                                 topic_qos(PROGRESS_TOPIC))
         self.last_sample_ns = -1
         self.done_since: float | None = None
         self.progress = SessionProgress(self.plan, ProgressLine(progress_stream()))
-        self.create_subscription(Float64, node_topic("/pi2aan/epoch_cost"),
-                                 lambda m: self.progress.on_cost(self.now_s(), float(m.data)), SAMPLE_QOS)
-        self.create_subscription(String, node_topic("/pi2aan/mode"),
-                                 lambda m: self.progress.on_mode(self.now_s(), str(m.data)), LATCHED_QOS)
+        self.create_subscription(Float64, node_topic(EPOCH_COST_TOPIC),
+                                 lambda m: self.progress.on_cost(self.now_s(), float(m.data)),
+                                     topic_qos(EPOCH_COST_TOPIC))
+        self.create_subscription(String, node_topic(MODE_TOPIC),
+                                 lambda m: self.progress.on_mode(self.now_s(), str(m.data)), topic_qos(MODE_TOPIC))
         self.pub_plan.publish(String(data=self.plan.to_json()))
         self.get_logger().info(
             f"profile {self.cfg.profile}: {len(self.plan.bouts)} bouts "
