@@ -4,7 +4,7 @@ Nodes create their endpoints from these names (relative, :func:`gait_common.mess
 with the QoS profile :func:`gait_common.messages.topic_qos` builds from the key given here; the
 recorder records :data:`TOPICS` that are ``recorded``; the study's bag writer, the analysis and the
 tests read the same names. docs/DESIGN.md's "Topics" table describes each topic's content; a test
-(tests/workspace/test_contract.py) checks the table's names, types and routes against this module,
+(tests/workspace/test_design_contract.py) checks the table's names, types and routes against this module,
 so the two cannot drift. The device-facing part (units, stamp rules, safety behaviour a driver
 owes) is :mod:`gait_common.device_contract`, built on these names.
 
