@@ -82,11 +82,11 @@ def test_drain_runs_callbacks_until_quiet_or_the_limit(monkeypatch):
 
     On a clock of its own that only the fake executor advances (1 ms per callback run, the whole
     timeout when nothing is ready): with the wall clock, a test process descheduled for a few
-    hundred ms on a loaded machine broke the upper bounds although _drain was right."""
+    hundred ms on a loaded machine broke the upper bounds although drain was right."""
     import types
 
     from gait_common import node_runtime
-    from gait_common.node_runtime import _drain
+    from gait_common.node_runtime import drain
 
     clock = types.SimpleNamespace(t=1000.0)
     monkeypatch.setattr(node_runtime, "time", types.SimpleNamespace(monotonic=lambda: clock.t))
@@ -104,10 +104,10 @@ def test_drain_runs_callbacks_until_quiet_or_the_limit(monkeypatch):
 
     backlog = Fake(busy=200)
     t0 = clock.t
-    _drain(backlog, limit_s=5.0, quiet_s=0.1, poll_s=0.02)
+    drain(backlog, limit_s=5.0, quiet_s=0.1, poll_s=0.02)
     assert backlog.calls >= 200 and clock.t - t0 < 1.0
     assert backlog.calls <= 200 + 0.1 / 0.02 + 1  # and stops once quiet for quiet_s
     endless = Fake(busy=10**9)
     t0 = clock.t
-    _drain(endless, limit_s=0.3, quiet_s=0.1, poll_s=0.02)
+    drain(endless, limit_s=0.3, quiet_s=0.1, poll_s=0.02)
     assert 0.3 <= clock.t - t0 < 0.6

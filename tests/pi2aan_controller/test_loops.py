@@ -81,6 +81,15 @@ def test_learning_loop_resets_at_bout_start_and_closes_strides():
     assert o.mode == "intervention" and o.landscape is not None
 
 
+def test_each_sample_gets_an_output_of_its_own():
+    """A caller that keeps or changes one sample's output changes no other sample's (no shared instance)."""
+    loop = LearningLoop(PI2AANConfig(), seed=3)
+    first = loop.on_sample(0.1, 0, True, 0.0, None, False)
+    first.events += ("a caller's note",)
+    second = loop.on_sample(0.2, 0, True, 0.0, None, False)
+    assert second is not first and second.events == () and not second
+
+
 # ---- the lock-step wait rule (DESIGN.md, per-sample determinism) ---------------------------
 def waiting_loop(timeout_s: float = 1.0) -> ImpedanceLoop:
     return ImpedanceLoop(ImpedanceConfig(), PolicyWaitConfig(wait_for_policy=True, policy_timeout_s=timeout_s))

@@ -364,7 +364,7 @@ def test_chunks_hold_at_most_chunk_seconds_of_data_and_reach_the_file_when_close
     chunk is in the file (flushed) before the next message is taken, not at the file's close."""
     from mcap.reader import make_reader
 
-    from session_bag.integrity import _chunk_at
+    from session_bag.integrity import chunk_ref_at
 
     bag = tmp_path / "c"
     w = BagWriter(bag, chunk_seconds=1.0, fsync=False)
@@ -378,7 +378,7 @@ def test_chunks_hold_at_most_chunk_seconds_of_data_and_reach_the_file_when_close
         if pos + 9 + length > len(data):
             break
         if op == 0x06:
-            ref = _chunk_at(data, pos, len(data))
+            ref = chunk_ref_at(data, pos, len(data))
             seen.append((ref.start_ns, ref.end_ns))
         pos += 9 + length
     assert [(a // 10**6, b // 10**6) for a, b in seen] == [(0, 990), (1000, 1990), (2000, 2990)]

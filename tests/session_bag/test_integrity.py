@@ -17,7 +17,7 @@ from rostest_utils import executable
 from synthetic_session import SyntheticSession, write_session
 
 from session_analysis.summary import main as analyze
-from session_bag.integrity import _footer, check_file, summary_chunks
+from session_bag.integrity import check_file, read_footer, summary_chunks
 from session_bag.recovery import main as recover_main
 
 
@@ -36,7 +36,7 @@ def _copy(good: Path, tmp_path: Path, name: str) -> Path:
 
 def _chunks(f: Path):
     data = f.read_bytes()
-    footer_at, summary_start, _ = _footer(data)
+    footer_at, summary_start, _ = read_footer(data)
     return data, summary_chunks(data, summary_start, footer_at)
 
 
@@ -87,7 +87,7 @@ def _overwrite(f: Path, where: str) -> None:
         at = data.index(b"pi2aan training_session")
         b[at : at + 6] = b"XXXXXX"
     elif where == "summary":
-        _, summary_start, _ = _footer(data)
+        _, summary_start, _ = read_footer(data)
         b[summary_start + 20] ^= 0xFF
     elif where == "cut8":
         b = b[:8]

@@ -114,7 +114,7 @@ def publish_diagnostics(node: Node, publisher, statuses: list[DiagnosticStatus])
 N = TypeVar("N", bound=Node)
 
 
-def _drain(ex: Any, limit_s: float, quiet_s: float = 0.25, poll_s: float = 0.05) -> None:
+def drain(ex: Any, limit_s: float, quiet_s: float = 0.25, poll_s: float = 0.05) -> None:
     """Run callbacks until none has run for ``quiet_s`` (a spin_once that waits its whole timeout
     ran nothing), or ``limit_s`` have passed."""
     end = time.monotonic() + limit_s
@@ -240,7 +240,7 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
             while rclpy.ok() and not stop.is_set():
                 ex.spin_once(timeout_sec=0.2 if drain_s > 0.0 else 0.5)
             if stop.is_set():
-                _drain(ex, drain_s)
+                drain(ex, drain_s)
         else:
             ex = SingleThreadedExecutor()
             ex.add_node(node)
@@ -251,7 +251,7 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
                 ex.spin()
         if stop.is_set() and on_stop is not None:
             code = on_stop(node, stop_signal[0] if stop_signal else signal.SIGINT)
-            _drain(ex, 0.5, quiet_s=0.5)
+            drain(ex, 0.5, quiet_s=0.5)
     except ConfigError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
         code = 2

@@ -22,7 +22,7 @@ from .config import PhaseEstimatorConfig
 from .convergence import ConvergenceMonitor
 from .heel_strike_timing import HeelStrikeTiming
 from .oscillator import AdaptiveOscillatorPool
-from .segmentation import StrideRecord, StrideSegmenter
+from .segmentation import StrideSegmenter
 
 __all__ = ["PhaseEstimator", "PhaseSample", "EstimatorCounters", "stamp_to_seconds"]
 
@@ -276,10 +276,6 @@ class PhaseEstimator:
     def last_heel_strike_error(self) -> float:
         """Phase error measured at the last accepted heel strike (rad; nan before the first)."""
         return self.comp.last_error
-
-    @property
-    def last_stride(self) -> StrideRecord | None:
-        return self.seg.last_record
 
 
 def stamp_to_seconds(sec: int, nanosec: int) -> float:

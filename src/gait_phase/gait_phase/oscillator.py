@@ -89,10 +89,6 @@ class AdaptiveOscillatorPool:
         """Summed amplitude of the oscillators, sum_i alpha_i (rad)."""
         return self._amplitude
 
-    def predict(self) -> float:
-        """theta_hat for the current state (rad)."""
-        return self.alpha0 + sum(a * math.sin(p) for a, p in zip(self._alpha, self._phi))
-
     def step(self, theta: float, dt: float) -> float:
         """Advance one forward-Euler step of length dt with input theta (rad); returns the phase advance of phi_1."""
         phis = self._phi

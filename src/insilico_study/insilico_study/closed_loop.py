@@ -135,9 +135,6 @@ class ClosedLoop:
         """The stamp of sample k exactly as orthosis_sim_node writes it (lock-step, t_0 = 0)."""
         return sample_stamp_ns(k, self.cfg.sim.sample_rate_hz)
 
-    def walking_at(self, t: float) -> bool:
-        return self.timeline.walking_at(t)
-
     def run(self, until: float | None = None) -> ClosedLoop:
         """The protocol to the end of the plan (or to ``until``), stepped as the lock-step sim node
         steps it: each sample's command is applied as soon as it is computed."""
@@ -149,12 +146,8 @@ class ClosedLoop:
             out = stepper.advance(cmd.tau_nm, reference=cmd.presented_reference)
         return self
 
-    def step(self, s: SensorSample, k: int) -> float:
-        """Everything the graph does between sample k arriving and its torque command leaving."""
-        t = self.stamp_ns(k) * 1e-9
-        return self._step(s, k, t, self.timeline.bout_at(t)).tau_nm
-
     def _step(self, s: SensorSample, k: int, t: float, bout) -> TorqueSample:
+        """Everything the graph does between sample k arriving and its torque command leaving."""
         assist = bool(bout is not None and bout.assist)
         timeline = self.timeline
         collect = not timeline.target_done  # the baseline window lies before the target is made

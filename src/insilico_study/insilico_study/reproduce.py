@@ -133,8 +133,9 @@ def findings(summary: dict[str, Any], t_windows: dict[str, tuple[float, float]])
     return out
 
 
-def _t_windows(config_dir: str | Path, profile: str,
-               overrides: dict[str, dict] | None = None) -> dict[str, tuple[float, float]]:
+def training_windows(config_dir: str | Path, profile: str,
+                     overrides: dict[str, dict] | None = None) -> dict[str, tuple[float, float]]:
+    """(start, end) of each T bout of the profile's plan, in session seconds."""
     plan = make_plan(load_closed_loop_config(config_dir, profile, overrides=overrides).profile)
     return {b.label: (b.start, b.end) for b in plan.bouts if b.label in T_LABELS}
 
@@ -159,7 +160,7 @@ def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper",
     if engine is None:
         with make_engine(EngineSpec(workers=workers)) as eng:
             return reproduce(subjects, seed, out, profile, workers, config_dir, readings, progress, eng, resume)
-    windows = _t_windows(config_dir, profile)
+    windows = training_windows(config_dir, profile)
     rows = []
     for name, over, folder in runs(readings):
         summary = run_study("pi2aan", subjects, seed, out / folder, profile, workers, config_dir, over,

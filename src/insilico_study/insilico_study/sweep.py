@@ -43,7 +43,7 @@ from orthosis_sim.config import PERSON_FIELDS, SimConfig
 from pi2aan_controller.config import ImpedanceConfig, PI2AANConfig
 
 from .engine import Engine, EngineSpec, make_engine
-from .reproduce import FINDINGS, T_LABELS, _t_windows, findings
+from .reproduce import FINDINGS, T_LABELS, findings, training_windows
 from .study import (
     ROOT_CONFIG,
     add_engine_arguments,
@@ -300,7 +300,7 @@ def run_sweep(vary: list[Vary], subjects: int, seed: int, out: str | Path, profi
     finally:
         if own:
             eng.close()
-    windows = _t_windows(config_dir, profile, base)
+    windows = training_windows(config_dir, profile, base)
     rows = [{"point": f"p{i:03d}", **finding_row(p, s, windows)} for i, (p, s) in enumerate(zip(points, summaries))]
     title = (f"Sweep: {len(points)} points × {subjects} simulated subjects, seed {seed}, profile {profile}, "
              f"learner {learner}")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .human import Subject
-from .simulation import _K_TABLE, SensorSample, SimConfig, Simulation, _pop_until
+from .simulation import K_TABLE, SensorSample, SimConfig, Simulation, pop_until
 
 __all__ = ["BatchSample", "BatchSimulation"]
 
@@ -73,7 +73,7 @@ class BatchSimulation:
         L = self._L
         self._th = np.zeros((n, L))
         self._dth = np.zeros((n, L))
-        self._entry_buf = np.full((n, L), _K_TABLE, dtype=np.intp)
+        self._entry_buf = np.full((n, L), K_TABLE, dtype=np.intp)
         self._phase = np.zeros((n, L))
         self._rec_th = np.zeros((n, L))
         self._rec_tau = np.zeros((n, L))
@@ -85,7 +85,7 @@ class BatchSimulation:
         self._switch = np.full((n, 4), math.inf)      # heel close/open, toe close/open
         self._rows = np.array([s.plant._rows for s in self.sims])  # (n, K+1, 24)
         self._z = np.zeros((n, 4))
-        self._entry = np.full(n, _K_TABLE, dtype=np.intp)
+        self._entry = np.full(n, K_TABLE, dtype=np.intp)
         self._motor = np.zeros(n)
         self._noise = np.zeros((n, 0, 3))
         self._noise_i = 0
@@ -184,7 +184,7 @@ class BatchSimulation:
         ar = self._ar
         th_int = np.where(ins, self._th[ar, i], self._stand_th)
         dth_int = np.where(ins, self._dth[ar, i], 0.0)
-        self._entry = np.where(ins, self._entry_buf[ar, i], _K_TABLE)
+        self._entry = np.where(ins, self._entry_buf[ar, i], K_TABLE)
         phase = np.where(ins, self._phase[ar, i], 0.0)
         z = self._z
         theta = th_int + z[:, 0]
@@ -216,9 +216,9 @@ class BatchSimulation:
         for j in due.tolist():
             sim = self.sims[j]
             if sim._events_hs and sim._events_hs[0] <= t:
-                hs[j] = _pop_until(sim._events_hs, t)
+                hs[j] = pop_until(sim._events_hs, t)
             if sim._events_to and sim._events_to[0] <= t:
-                to[j] = _pop_until(sim._events_to, t)
+                to[j] = pop_until(sim._events_to, t)
             self._sync_events(j)
         return BatchSample(t, a, self._vel, z[:, 2] + noise[:, 2], heel, toe, hs, to, phase, th_int, ins.copy(), theta)
 

@@ -96,14 +96,15 @@ class BaselineShape:
 
     def angle_deg(self, u: np.ndarray | float) -> np.ndarray:
         """θ_b at cycle fractions u (periodic linear interpolation of the fine grid)."""
-        return _interp_periodic(self._angle, u)  # type: ignore[attr-defined]
+        return interp_periodic(self._angle, u)  # type: ignore[attr-defined]
 
     def cycle(self, S: int = 100) -> np.ndarray:
         """θ_b at φ = 2π s/S, s = 0…S−1 (degrees)."""
         return self.angle_deg(np.arange(S) / S)
 
 
-def _interp_periodic(grid_values: np.ndarray, u: np.ndarray | float) -> np.ndarray:
+def interp_periodic(grid_values: np.ndarray, u: np.ndarray | float) -> np.ndarray:
+    """Linear interpolation of values on a uniform periodic grid over [0, 1) at u (wrapped)."""
     n = grid_values.shape[-1]
     pos = (np.asarray(u, dtype=float) % 1.0) * n
     i0 = np.floor(pos).astype(int) % n

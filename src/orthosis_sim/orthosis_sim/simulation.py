@@ -24,13 +24,13 @@ from .config import SimConfig, SimNodeConfig
 from .events import FootSwitchModel, SwitchTimeline
 from .gait_variability import DRAWS_PER_STRIDE, ShapeProcess, envelope, push_off_bump, stride_angles
 from .human import MotorLearner, Subject
-from .normative_gait import BaselineShape, _interp_periodic, stride_perturbation
+from .normative_gait import BaselineShape, interp_periodic, stride_perturbation
 from .plant import AnklePlant
 
 __all__ = ["SimConfig", "SimNodeConfig", "SensorSample", "Simulation"]
 
 DEG = math.pi / 180.0
-_K_TABLE = 200        # phase entries of the stiffness/transition table (+1 for standing)
+K_TABLE = 200        # phase entries of the stiffness/transition table (+1 for standing)
 _NOISE_BLOCK = 4096
 _BELOW_ONE = float(np.nextafter(1.0, 0.0))
 _TWO_PI = 2.0 * math.pi
@@ -103,7 +103,7 @@ class Simulation:
         self._bump = push_off_bump(grid_u, s.toe_off_frac)
         self._shape = ShapeProcess(s.shape_corner_harmonic)
         # plant: one transition per phase entry, plus standing (foot flat, stance stiffness)
-        ku = (np.arange(_K_TABLE) + 0.5) / _K_TABLE
+        ku = (np.arange(K_TABLE) + 0.5) / K_TABLE
         k = np.append(s.stiffness(ku), s.k_stance_nm_rad)
         b = 2.0 * s.damping_ratio * np.sqrt(k * s.inertia_kgm2)
         self.plant = AnklePlant(k, b, s.inertia_kgm2, cfg.torque_bandwidth_hz, cfg.torque_damping_ratio,
@@ -134,7 +134,7 @@ class Simulation:
         self._q_prev: float | None = None
         self._vel = 0.0
         self._current: SensorSample | None = None
-        self._entry = _K_TABLE
+        self._entry = K_TABLE
         self._target_deg: np.ndarray | None = None
         self._tau_cmd_last = 0.0
         self._stand_th = self._standing_angle()
@@ -196,7 +196,7 @@ class Simulation:
 
     def baseline_cycle(self, S: int = 100) -> np.ndarray:
         """The subject's true mean baseline over the cycle, degrees, at φ = 2π s/S (ground truth)."""
-        return _interp_periodic(self._base, np.arange(S) / S)
+        return interp_periodic(self._base, np.arange(S) / S)
 
     @property
     def t(self) -> float:
@@ -241,12 +241,12 @@ class Simulation:
         th = stride_angles(u, self._base, self._env, self._bump, shift, self._shape.next_stride(z[2:]))
         th += self.learner.learned_at(u)
         # deg per cycle; only the first sample's velocity reads it
-        slope = np.gradient(th, u) if n >= 2 else _interp_periodic(self._dbase, u)
+        slope = np.gradient(th, u) if n >= 2 else interp_periodic(self._dbase, u)
         st.u = u
         st.phase = (_TWO_PI * u).tolist()
         st.th = (th * DEG).tolist()
         st.dth = (slope * (DEG / dur)).tolist()
-        st.entry = np.minimum((u * _K_TABLE).astype(int), _K_TABLE - 1).tolist()
+        st.entry = np.minimum((u * K_TABLE).astype(int), K_TABLE - 1).tolist()
         st.lbin = np.minimum((u * self.cfg.learning_bins).astype(int), self.cfg.learning_bins - 1)
         st.timeline = tl = self.switches.stride(self._r_events, t0, dur, toe)
         st.heel = tl.heel_closed if tl.heel_closed is not None else (math.inf, math.inf)
@@ -267,7 +267,7 @@ class Simulation:
         if self.cfg.teaching_frame == "true_phase":
             # the simulation's own target at the true phase: not what the controller presents
             if self._target_deg is not None and m:
-                err = _interp_periodic(self._target_deg, st.u[:m]) - th
+                err = interp_periodic(self._target_deg, st.u[:m]) - th
         elif m:
             ref = np.full(m, np.nan)
             n_ref = min(m, len(st.rec_ref))
@@ -326,7 +326,7 @@ class Simulation:
         else:
             th_int = self._stand_th
             dth_int = 0.0
-            self._entry = _K_TABLE
+            self._entry = K_TABLE
             phase = 0.0
             heel = toe = walking = True
             walking = False
@@ -346,14 +346,14 @@ class Simulation:
             self._vel += self._vel_a * ((a - self._q_prev) / self.dt - self._vel)
         self._q_prev = a
         ev = self._events_hs
-        hs = _pop_until(ev, t) if ev and ev[0] <= t else ()
+        hs = pop_until(ev, t) if ev and ev[0] <= t else ()
         ev = self._events_to
-        to = _pop_until(ev, t) if ev and ev[0] <= t else ()
+        to = pop_until(ev, t) if ev and ev[0] <= t else ()
         return SensorSample(t, a, self._vel, z[2] + self._noise_torque[i], heel, toe, hs, to, phase, th_int, walking,
                             theta)
 
 
-def _pop_until(events: list[float], t: float) -> tuple[float, ...]:
+def pop_until(events: list[float], t: float) -> tuple[float, ...]:
     """Remove and return the (sorted) event times ≤ t. Every event is ≥ the start of its stride,
     which is after the previous sample, so what is popped lies in (t_prev, t]."""
     n = 0

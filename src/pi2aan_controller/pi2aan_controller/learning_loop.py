@@ -47,11 +47,6 @@ class LoopOutput:
         return any(x is not None for x in (self.policy, self.landscape, self.J, self.mode))
 
 
-#: what most samples return: nothing to publish. One shared instance (read it, never change it),
-#: since a new empty output per sample costs more than the bookkeeping.
-NOTHING = LoopOutput()
-
-
 class LearningLoop:
     """Turns the sample stream into stride roll-outs for a :class:`StrideLearner`."""
 
@@ -83,15 +78,14 @@ class LearningLoop:
         if not (math.isfinite(phi) and math.isfinite(theta_m_rad)):
             raise ValueError(f"sample: expected finite phase and angle, got phi={phi}, theta_m={theta_m_rad}")
         if not assist or self.target is None:
-            if self.bout is None:
-                return NOTHING
             out = LoopOutput()
+            if self.bout is None:
+                return out
             out.events += (f"left {self.bout}",)
             self.bout = None
             return out
-        out = NOTHING
+        out = LoopOutput()  # a new one per sample: a caller may keep or change what it gets
         if bout != self.bout and self.resume_pending:
-            out = LoopOutput()
             # Restarted with a saved learner state: carry on in this bout; the stride under way
             # is partial and will be skipped.
             self.resume_pending = False
@@ -100,7 +94,6 @@ class LearningLoop:
             self.normalised.reset()
             out.events += (f"resumed in {bout}",)
         elif bout != self.bout:
-            out = LoopOutput()
             self.bout = bout
             self.stride = stride
             self.partial = True
@@ -109,7 +102,6 @@ class LearningLoop:
             self.reset_learner(stride, out)
             out.events += (f"reset at the start of {bout}",)
         elif stride != self.stride:
-            out = LoopOutput()
             errors, j_errors = self._stride_errors()
             finite = bool(np.all(np.isfinite(errors))) and (j_errors is None or bool(np.all(np.isfinite(j_errors))))
             valid = bool(last_stride_valid) and not self.partial and stride == (self.stride or 0) + 1 and finite

@@ -128,10 +128,6 @@ class SafetySupervisor:
     def stream_started(self) -> bool:
         return self._s.boot_id is not None
 
-    @property
-    def last_sent_torque(self) -> float:
-        return self._last_sent
-
     def state(self) -> str:
         """'fault', 'waiting' (no board yet), 'idle' (no fresh command) or 'active'."""
         if self.latched:

@@ -15,7 +15,8 @@ import numpy as np
 __all__ = ["fig6", "fig6_figure", "fig7"]
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (files only, no display), imported when first needed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -49,7 +50,7 @@ def _intervention_spans(modes, t0: float, t1: float) -> list[tuple[float, float]
 def fig6(result, out: Path) -> Path:
     """(a) J (top) and g(φ_i) (bottom) of the evaluation strides over T-1…T-4, intervention
     shaded, bouts delimited; (b), (c) the stiffest landscapes of T-1 and T-4, on one y-scale."""
-    plt = _plt()
+    plt = pyplot()
     fig = fig6_figure(result)
     path = _save(fig, out, "fig6_training_progress")
     plt.close(fig)
@@ -61,7 +62,7 @@ def fig6_figure(result):
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    plt = _plt()
+    plt = pyplot()
     fig = plt.figure(figsize=(12, 8.4))
     # the right-hand column is the legends': off the data
     grid = fig.add_gridspec(3, 2, height_ratios=[1.0, 1.2, 1.1], hspace=0.5, wspace=0.25,
@@ -143,7 +144,7 @@ def fig7(results: Sequence, group, out: Path) -> Path:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
-    plt = _plt()
+    plt = pyplot()
     fig, (ax_a, ax_b) = plt.subplots(1, 2, figsize=(13, 5.4))
     t_labels = list(group.on_time_mean)
     x = np.arange(1, len(t_labels) + 1)

@@ -176,9 +176,9 @@ def whatif(bag: str | Path, variants: Sequence[dict[str, Any]], params_file: str
 
 
 def _figure(runs: Sequence[WhatIfRun], recorded, path: Path) -> None:
-    from .figures import _plt
+    from .figures import pyplot
 
-    plt = _plt()
+    plt = pyplot()
     labels = sorted(recorded.t_bouts)
     fig, axes = plt.subplots(1, max(1, len(labels)), figsize=(3.2 * max(1, len(labels)), 3.4), sharey=True,
                              squeeze=False)

@@ -79,9 +79,6 @@ class FileCheck:
     def ok(self) -> bool:
         return not self.damages
 
-    def damaged_chunks(self) -> set[int]:
-        return {d.offset for d in self.damages if d.in_chunk}
-
 
 def decompress(compression: str, data: bytes, size: int) -> bytes:
     """A chunk's records from its compressed bytes ("", zstd or lz4); ValueError for an unknown
@@ -120,7 +117,7 @@ def chunk_records(data: bytes, ref: ChunkRef) -> bytes:
     return raw
 
 
-def _chunk_at(data: bytes, pos: int, end: int) -> ChunkRef:
+def chunk_ref_at(data: bytes, pos: int, end: int) -> ChunkRef:
     """Parse the chunk record header at ``pos`` (ValueError if it does not parse within ``end``)."""
     op, length = struct.unpack_from("<BQ", data, pos)
     if op != _OP_CHUNK or pos + 9 + length > end:
@@ -136,7 +133,7 @@ def _chunk_at(data: bytes, pos: int, end: int) -> ChunkRef:
     return ChunkRef(pos, pos + 9 + length, start, stop, compression, usize, crc, data_at, dlen)
 
 
-def _footer(data: bytes) -> tuple[int, int, int] | None:
+def read_footer(data: bytes) -> tuple[int, int, int] | None:
     """(footer position, summary start, summary CRC) of a file that ends in footer + magic."""
     if len(data) < 2 * len(MAGIC) + _FOOTER_LEN or data[-len(MAGIC):] != MAGIC:
         return None
@@ -173,7 +170,7 @@ def check_file(path: Path, data: bytes | None = None) -> FileCheck:
         what = "empty" if not data else "not an MCAP file (it does not start with the MCAP magic)"
         chk.damages.append(Damage(path, what, 0))
         return chk
-    foot = _footer(data)
+    foot = read_footer(data)
     if foot is None:
         chk.truncated = True
         chk.damages.append(Damage(path, "truncated: it has no footer (its writer was killed?)", len(data)))
@@ -213,7 +210,7 @@ def _check_chunks(path: Path, data: bytes, data_end_at: int, index: list[ChunkRe
     if index:
         for ix in index:
             try:
-                refs.append((_chunk_at(data, ix.offset, data_end_at), ix))
+                refs.append((chunk_ref_at(data, ix.offset, data_end_at), ix))
             except (ValueError, struct.error, UnicodeDecodeError):
                 refs.append((None, ix))
     else:
@@ -225,7 +222,7 @@ def _check_chunks(path: Path, data: bytes, data_end_at: int, index: list[ChunkRe
                 return True
             if op == _OP_CHUNK:
                 try:
-                    refs.append((_chunk_at(data, pos, data_end_at), None))
+                    refs.append((chunk_ref_at(data, pos, data_end_at), None))
                 except (ValueError, struct.error, UnicodeDecodeError):
                     refs.append((None, ChunkRef(pos, pos + 9 + length, None, None, "", 0, 0, 0, 0)))  # type: ignore[arg-type]
             pos += 9 + length

@@ -22,7 +22,7 @@ from typing import Any
 
 import yaml
 
-from .integrity import ChunkRef, Damage, FileCheck, _chunk_at, _footer, check_file, chunk_records, summary_chunks
+from .integrity import ChunkRef, Damage, FileCheck, check_file, chunk_records, chunk_ref_at, read_footer, summary_chunks
 from .layout import (
     MAGIC,
     METADATA,
@@ -126,7 +126,7 @@ def _record(out: _Salvage, op: int, data: bytes, body: int, end: int) -> None:
 def _salvage(path: Path, data: bytes) -> _Salvage:
     """Every schema, channel and message of the file's intact chunks (and top-level records)."""
     out = _Salvage()
-    foot = _footer(data)
+    foot = read_footer(data)
     index: list[ChunkRef] = []
     if foot is not None and foot[1]:
         index = summary_chunks(data, foot[1], foot[0])
@@ -160,7 +160,7 @@ def _salvage(path: Path, data: bytes) -> _Salvage:
         if op == _OP_CHUNK:
             ix = next((c for c in index if c.offset == pos), None)
             try:
-                ref = _chunk_at(data, pos, end)
+                ref = chunk_ref_at(data, pos, end)
                 raw = chunk_records(data, ref)
                 q = 0
                 while q < len(raw):
