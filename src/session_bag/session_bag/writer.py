@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import yaml
-from mcap.records import MessageIndex
 
 if TYPE_CHECKING:  # numpy is imported where blocks are written
     import numpy as np
@@ -158,7 +157,7 @@ class BagWriter:
         """Record one serialised (CDR) message received at ``stamp_ns`` (bag time, ns)."""
         stamp_ns = int(stamp_ns)
         cid = self._channel_at(topic, msgtype, stamp_ns)
-        builder = self._mcap._Writer__chunk_builder  # mcap 1.6 (pinned): the open chunk
+        builder = self._mcap.open_chunk
         if builder.num_messages and stamp_ns - builder.message_start_time >= self.chunk_ns:
             self._mcap.flush()  # the chunk holds chunk_seconds of data: to the file now
         self._mcap.add_message(cid, log_time=stamp_ns, data=bytes(data), publish_time=stamp_ns)
@@ -172,7 +171,7 @@ class BagWriter:
 
     def _after_chunk(self) -> None:
         """If mcap closed a chunk (chunk_bytes reached), flush it to the file and have it fsynced."""
-        n = self._mcap._Writer__statistics.chunk_count
+        n = self._mcap.chunk_count
         if n != self._chunks_written:
             self.chunks_written += n - self._chunks_written
             self._chunks_written = n
@@ -184,7 +183,7 @@ class BagWriter:
         this from a wall-clock timer, so data time standing still never keeps a chunk in memory."""
         if self._mcap is None:
             return
-        if self._mcap._Writer__chunk_builder.num_messages:
+        if self._mcap.open_chunk.num_messages:
             self._mcap.flush()
             self._after_chunk()
 
@@ -223,7 +222,7 @@ class BagWriter:
         n = stamps.size
         while i < n:
             cid = self._channel_at(topic, msgtype, int(stamps[i]))
-            builder = self._mcap._Writer__chunk_builder  # mcap 1.6 (pinned): the open chunk
+            builder = self._mcap.open_chunk
             if builder.num_messages and int(stamps[i]) - builder.message_start_time >= self.chunk_ns:
                 self._mcap.flush()
                 self._after_chunk()
@@ -241,7 +240,8 @@ class BagWriter:
             part["log"] = stamps[i:j]
             part["pub"] = stamps[i:j]
             part["data"] = data[i:j]
-            self._append_records(builder, cid, part)
+            self._mcap.append_records(cid, part)
+            self._after_chunk()
             self._file_counts[topic] = self._file_counts.get(topic, 0) + (j - i)
             st = self._file_stats
             lo, hi = int(stamps[i]), int(stamps[j - 1])
@@ -266,31 +266,6 @@ class BagWriter:
             self._open_file(stamp_ns)
         cid = self._file_channels.get(topic)
         return cid if cid is not None else self._register(topic)
-
-    def _append_records(self, builder: Any, cid: int, part: np.ndarray) -> None:
-        """Append pre-built message records to the open chunk and its message index; the same
-        bookkeeping as mcap's ``Writer.add_message`` (statistics, chunk times, index entries)."""
-        import numpy as np
-
-        w = self._mcap
-        stats = w._Writer__statistics
-        lo, hi = int(part["log"][0]), int(part["log"][-1])
-        m = part.shape[0]
-        stats.message_start_time = lo if stats.message_count == 0 else min(lo, stats.message_start_time)
-        stats.message_end_time = max(hi, stats.message_end_time)
-        stats.channel_message_counts[cid] += m
-        stats.message_count += m
-        builder.message_start_time = lo if builder.num_messages == 0 else min(builder.message_start_time, lo)
-        builder.message_end_time = max(builder.message_end_time, hi)
-        index = builder.message_indices.get(cid)
-        if not isinstance(index, _BlockIndex):  # none yet, or mcap's own (single writes came first)
-            index = builder.message_indices[cid] = _BlockIndex(cid, index.records if index is not None else [])
-        offsets = builder.count + np.arange(m, dtype=np.uint64) * np.uint64(part.dtype.itemsize)
-        index.blocks.append(np.column_stack([part["log"], offsets]).astype("<u8"))
-        builder.num_messages += m
-        builder.record_writer.write(part.tobytes())
-        w._Writer__maybe_finalize_chunk()
-        self._after_chunk()
 
     def write_msg(self, topic: str, msg: Any, stamp_ns: int) -> None:
         """Serialise a rosbags message object with the typestore and record it."""
@@ -329,14 +304,16 @@ class BagWriter:
 
     # -- internals
     def _open_file(self, first_ns: int) -> None:
-        from mcap.writer import CompressionType, Writer
+        from mcap.writer import CompressionType
+
+        from .mcap_chunks import ChunkWriter
 
         self._file_path = self.path / f"{self.path.name}_{self._next_index}.mcap"
         self._next_index += 1
         self._stream = open(self._file_path, "xb")
         # data CRCs on: the DataEnd record's CRC of the whole data section is the reader's
         # one-pass check that nothing in the file changed (session_bag.integrity)
-        self._mcap = Writer(self._stream, chunk_size=self.chunk_bytes, compression=CompressionType.ZSTD,
+        self._mcap = ChunkWriter(self._stream, chunk_size=self.chunk_bytes, compression=CompressionType.ZSTD,
                             enable_data_crcs=True)
         self._chunks_written = 0
         self._mcap.start(profile="ros2", library="pi2aan training_session")
@@ -411,32 +388,4 @@ class BagWriter:
         with self._lock:
             text = metadata_text(list(self._topics.values()), self._files, self.custom_data)
             atomic_write(self.path / METADATA, text, self.fsync)
-
-
-class _BlockIndex(MessageIndex):
-    """A chunk's message index for one channel whose entries come mostly in numpy blocks.
-
-    mcap's MessageIndex writes its (log time, offset) entries with two Python calls each; this one
-    writes the blocks' entries as one array, merged with any single writes' entries by offset."""
-
-    def __init__(self, channel_id: int, records: list) -> None:
-        super().__init__(channel_id=channel_id, records=records)
-        self.blocks: list = []
-
-    def write(self, stream: Any) -> None:
-        import numpy as np
-        from mcap.opcode import Opcode
-
-        parts = list(self.blocks)
-        if self.records:
-            parts.append(np.asarray(self.records, dtype="<u8").reshape(-1, 2))
-        entries = np.concatenate(parts) if parts else np.zeros((0, 2), dtype="<u8")
-        if len(parts) > 1:
-            entries = entries[np.argsort(entries[:, 1], kind="stable")]
-        stream.start_record(Opcode.MESSAGE_INDEX)
-        stream.write2(self.channel_id)
-        stream.write4(entries.shape[0] * 16)
-        stream.write(np.ascontiguousarray(entries, dtype="<u8").tobytes())
-        stream.finish_record()
-
 
