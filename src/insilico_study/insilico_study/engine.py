@@ -38,6 +38,8 @@ from typing import Any
 
 import yaml
 
+from gait_common.config import ConfigError
+
 __all__ = ["EngineSpec", "TaskOutcome", "Engine", "LocalProcesses", "DaskEngine", "make_engine", "CLUSTER_KINDS"]
 
 #: --cluster values: a LocalCluster on this machine, or dask-jobqueue's SLURM or PBS cluster
@@ -59,15 +61,15 @@ class EngineSpec:
 
     def __post_init__(self) -> None:
         if self.workers is not None and self.workers < 1:
-            raise ValueError(f"workers = {self.workers}: expected >= 1")
+            raise ConfigError(f"workers = {self.workers}: expected >= 1")
         if self.scheduler and self.cluster:
-            raise ValueError("--scheduler and --cluster: expected one of them, not both")
+            raise ConfigError("--scheduler and --cluster: expected one of them, not both")
         if self.cluster is not None and self.cluster not in CLUSTER_KINDS:
-            raise ValueError(f"--cluster = {self.cluster!r}: expected one of {', '.join(CLUSTER_KINDS)}")
+            raise ConfigError(f"--cluster = {self.cluster!r}: expected one of {', '.join(CLUSTER_KINDS)}")
         if self.cluster in ("slurm", "pbs") and not self.cluster_config:
-            raise ValueError(f"--cluster {self.cluster}: expected --cluster-config FILE (docs/study.md)")
+            raise ConfigError(f"--cluster {self.cluster}: expected --cluster-config FILE (docs/study.md)")
         if self.cluster_config and self.cluster not in ("slurm", "pbs", "local"):
-            raise ValueError("--cluster-config: expected together with --cluster")
+            raise ConfigError("--cluster-config: expected together with --cluster")
 
 
 @dataclass(frozen=True)
@@ -200,13 +202,13 @@ def load_cluster_config(path: str | Path) -> dict[str, Any]:
     try:
         data = yaml.safe_load(p.read_text())
     except FileNotFoundError:
-        raise ValueError(f"--cluster-config {p}: no such file") from None
+        raise ConfigError(f"--cluster-config {p}: no such file") from None
     except yaml.YAMLError as exc:
-        raise ValueError(f"--cluster-config {p}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        raise ConfigError(f"--cluster-config {p}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if data is None:
         return {}
     if not isinstance(data, dict):
-        raise ValueError(f"--cluster-config {p}: expected a mapping of cluster options, not {type(data).__name__}")
+        raise ConfigError(f"--cluster-config {p}: expected a mapping of cluster options, not {type(data).__name__}")
     return data
 
 
@@ -228,7 +230,7 @@ def make_cluster(kind: str, config: dict[str, Any], workers: int | None) -> Any:
     try:
         cluster = cls(**config)
     except TypeError as exc:
-        raise ValueError(f"--cluster {kind}: {exc}") from None
+        raise ConfigError(f"--cluster {kind}: {exc}") from None
     cluster.scale(jobs=jobs or 1) if workers is None else cluster.scale(workers)
     return cluster
 
@@ -253,18 +255,18 @@ def probe_scheduler(address: str, connect_s: float = CONNECT_S, handshake_s: flo
     host, _, port_text = rest.rpartition(":")
     host = host.strip("[]")
     if not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
-        raise ValueError(f"--scheduler {address}: expected a Dask scheduler's address tcp://HOST:PORT")
+        raise ConfigError(f"--scheduler {address}: expected a Dask scheduler's address tcp://HOST:PORT")
     where = f"--scheduler {address}"
     try:
         sock = socket.create_connection((host, int(port_text)), timeout=connect_s)
     except socket.gaierror as exc:
-        raise ValueError(f"{where}: unknown host {host!r} ({exc.strerror}); "
+        raise ConfigError(f"{where}: unknown host {host!r} ({exc.strerror}); "
                          "expected a Dask scheduler's address") from None
     except TimeoutError:
-        raise ValueError(f"{where}: no answer within {connect_s:.0f} s (unroutable or filtered); "
+        raise ConfigError(f"{where}: no answer within {connect_s:.0f} s (unroutable or filtered); "
                          "expected a running Dask scheduler") from None
     except OSError as exc:
-        raise ValueError(f"{where}: cannot connect ({exc.strerror or exc}); "
+        raise ConfigError(f"{where}: cannot connect ({exc.strerror or exc}); "
                          "expected a running Dask scheduler") from None
     with sock:
         sock.settimeout(handshake_s)
@@ -273,13 +275,13 @@ def probe_scheduler(address: str, connect_s: float = CONNECT_S, handshake_s: flo
         except TimeoutError:
             greeting = None
         except OSError as exc:
-            raise ValueError(f"{where}: the connection failed ({exc.strerror or exc}); "
+            raise ConfigError(f"{where}: the connection failed ({exc.strerror or exc}); "
                              "expected a Dask scheduler") from None
     if greeting is None:
-        raise ValueError(f"{where}: something listens there but sent no Dask handshake within {handshake_s:.0f} s "
+        raise ConfigError(f"{where}: something listens there but sent no Dask handshake within {handshake_s:.0f} s "
                          "(another server, e.g. HTTP or the dashboard); expected a Dask scheduler's port (8786)")
     if b"pickle-protocol" not in greeting and b"compression" not in greeting:
-        raise ValueError(f"{where}: it answered, but not as a Dask scheduler ({greeting[:16]!r}); "
+        raise ConfigError(f"{where}: it answered, but not as a Dask scheduler ({greeting[:16]!r}); "
                          "expected a Dask scheduler's port (8786)")
 
 
@@ -297,7 +299,7 @@ class DaskEngine(Engine):
         try:
             self.client = Client(scheduler if scheduler else cluster, timeout=timeout_s)
         except OSError as exc:
-            raise ValueError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            raise ConfigError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         info = self.client.scheduler_info()
         self.workers = max(1, len(info.get("workers", {})))
         self.address = self.client.scheduler.address

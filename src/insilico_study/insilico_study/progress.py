@@ -1,7 +1,7 @@
 """The progress line of a study: subjects done of total, simulated time done, and an ETA.
 
 It advances within a subject: each task reports its simulated seconds every
-``study.PROGRESS_EVERY_S`` (engine.py carries the reports from the workers). On a terminal it is
+``subject_bag.PROGRESS_EVERY_S`` (engine.py carries the reports from the workers). On a terminal it is
 one line rewritten in place (gait_common.progress.ProgressLine, at most a few times a second); in a
 log (stderr not a terminal) it is a plain line each time a subject finishes, never a carriage return.
 """

@@ -36,34 +36,20 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from gait_common.cli import ArgumentParser, writable_folder
 from gait_common.config import ConfigError
-from gait_common.contract import (
-    EPOCH_COST_TOPIC,
-    HEEL_STRIKE_TOPIC,
-    JOINT_STATES_TOPIC,
-    LANDSCAPE_TOPIC,
-    MODE_TOPIC,
-    PLAN_TOPIC,
-    STATE_TOPIC,
-    TARGET_TOPIC,
-)
 
 from .closed_loop import ClosedLoop, load_closed_loop_config
 from .engine import Engine, EngineSpec, make_engine
 from .progress import StudyProgress
+from .subject_bag import SubjectBag
+from .subject_result import load_done, result_path, subject_record
 
 __all__ = ["SubjectJob", "StudyIncomplete", "StudyRun", "record_subject", "run_subject", "prepare_study",
            "run_subjects", "finish_study", "run_study",
            "main", "add_engine_arguments", "check_out", "engine_spec", "run_command"]
 
 ROOT_CONFIG = Path(__file__).resolve().parents[3] / "config"
-JS_BLOCK = 2000  # joint states per block write: 20 s at 100 Hz
-
-
-PROGRESS_EVERY_S = 30.0  # simulated seconds between a task's progress reports
 
 
 class StudyIncomplete(RuntimeError):
@@ -99,11 +85,6 @@ class SubjectJob:
         return h.hexdigest()
 
 
-def result_path(job: SubjectJob) -> Path:
-    """Where the task leaves the subject's result: ``<out>/subjects/<subject>.json``."""
-    return Path(job.bag).parent.parent / "subjects" / f"{job.name}.json"
-
-
 def run_subject(job: SubjectJob, report: Callable[[float], None] | None = None) -> dict[str, Any]:
     """The task: record the subject's bag (in a temporary folder, moved into place when complete),
     then write its result next to the other subjects'. Returns what it wrote."""
@@ -128,58 +109,6 @@ def run_subject(job: SubjectJob, report: Callable[[float], None] | None = None) 
     return stats
 
 
-#: the subject result's format: JSON (it cannot run code, unlike a pickle), checked on --resume
-RESULT_FORMAT = "pi2aan-study-subject/1"
-
-
-def _digest(record: dict[str, Any]) -> str:
-    return hashlib.sha256(json.dumps(record, sort_keys=True, allow_nan=True).encode()).hexdigest()
-
-
-def _bag_digests(bag: Path) -> dict[str, str]:
-    return {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in sorted(bag.iterdir()) if f.is_file()}
-
-
-def subject_record(job: SubjectJob, stats: dict[str, Any], bag: Path) -> str:
-    """The subject's result file: its run statistics, the job's fingerprint, the SHA-256 of each
-    file of its bag, and a SHA-256 of all that. The analysis itself is not stored: on --resume it
-    is made again from the bag these digests check, by the same code, so it is the same bits."""
-    record = {"format": RESULT_FORMAT, "fingerprint": job.fingerprint(), "bag_files": _bag_digests(bag),
-              "stats": {k: v for k, v in stats.items() if k != "result"}}
-    return json.dumps({**record, "sha256": _digest(record)}, indent=1)  # the stats in their order
-
-
-def _load_done(job: SubjectJob) -> dict[str, Any] | None:
-    """A complete subject's stats (bag and result both there, both as written), else None; a
-    damaged or foreign result raises ValueError naming it, in one line."""
-    from session_analysis.session_data import load_session
-    from session_analysis.statistics import analyse_session
-
-    res = result_path(job)
-    bag = Path(job.bag)
-    if not (res.is_file() and bag.is_dir()):
-        return None
-    again = f"expected the file {job.name}'s task wrote; delete it to run {job.name} again"
-    try:
-        record = json.loads(res.read_text())
-        ok = isinstance(record, dict) and record.get("format") == RESULT_FORMAT
-        checksum = record.pop("sha256", None) if ok else None
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{res}: not a study result (not JSON: {type(exc).__name__}); {again}") from None
-    if not ok:
-        raise ValueError(f"{res}: not a study result (format is not {RESULT_FORMAT!r}); {again}")
-    if checksum != _digest(record):
-        raise ValueError(f"{res}: damaged (its SHA-256 does not match its content); {again}")
-    if record["fingerprint"] != job.fingerprint():
-        raise ValueError(f"{res}: made with other settings or parameter files than this study's; "
-                         "expected the same command and config (use a new --out)")
-    if record["bag_files"] != _bag_digests(bag):
-        raise ValueError(f"{bag}: its files changed after its result was written; {again}")
-    stats = dict(record["stats"])
-    stats["result"] = dataclasses.replace(analyse_session(load_session(bag)), path=Path(stats["bag"]))
-    return stats
-
-
 def job_config(job: SubjectJob) -> Any:
     """The subject's closed-loop configuration (ConfigError naming the parameter if it is bad)."""
     over = {k: dict(v) for k, v in (job.overrides or {}).items()}
@@ -192,117 +121,29 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
                    bag: str | Path | None = None) -> dict[str, Any]:
     """Run one subject through the protocol and write its session bag (at ``bag``, by default the
     job's); returns the bag's analysis and run statistics."""
-    from rosbags.typesys.stores.ros2_jazzy import builtin_interfaces__msg__Time as Time
-    from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Float64 as Float64
-    from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__Header as Header
-    from rosbags.typesys.stores.ros2_jazzy import std_msgs__msg__String as String
-
-    from gait_common.topic_layouts import encode_landscape, encode_target
-    from orthosis_sim.stepper import event_stamp_ns, sample_stamp_ns
-    from session_bag.cdr import joint_state_payloads
-    from session_bag.layout import multiarray_record
+    from session_analysis.session_data import load_session
+    from session_analysis.statistics import analyse_session
     from session_bag.writer import BagWriter
 
     cfg = job_config(job)
-    seed = job.seed * 1000 + job.subject_index
-
-    def stamp(ns: int) -> Any:
-        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
     bag_path = Path(bag if bag is not None else job.bag)
-    report_every = int(PROGRESS_EVERY_S * 1e9)
-    next_report = [report_every]
     t_start = time.perf_counter()
     with BagWriter(bag_path, split_seconds=None, fsync=False) as w:
-        w.add_topic(PLAN_TOPIC, "std_msgs/msg/String", latched=True)
-        w.add_topic(STATE_TOPIC, "std_msgs/msg/String", latched=True)
-        w.add_topic(TARGET_TOPIC, "std_msgs/msg/Float64MultiArray", latched=True)
-        w.add_topic(MODE_TOPIC, "std_msgs/msg/String", latched=True)
-        loop = ClosedLoop(cfg, seed=seed)
-        w.write_msg(PLAN_TOPIC, String(data=loop.plan.to_json()), 0)
-        # The 100 Hz joint states are most of the bag: they are buffered and written as blocks of
-        # up to JS_BLOCK samples (cdr.joint_state_payloads + BagWriter.write_block). The other
-        # messages are written as they happen, so within an MCAP file the topics interleave out of
-        # stamp order; readers order by log time (rosbags sorts each chunk and merges the chunks).
-        # Before a walking bout opens the next file the buffer is written, so that every file
-        # holds exactly the messages of its time range, as with one write per sample.
-        js: tuple[list[int], list[float], list[float], list[float]] = ([], [], [], [])
-        ns_, pos_, vel_, eff_ = (x.append for x in js)
-
-        def flush() -> None:
-            if js[0]:
-                stamps = np.array(js[0], dtype=np.int64)
-                w.write_block(JOINT_STATES_TOPIC, "sensor_msgs/msg/JointState", stamps,
-                              joint_state_payloads(stamps, np.array(js[1]), np.array(js[2]), np.array(js[3])))
-                for x in js:
-                    x.clear()
-
-        def write(topic: str, msg: Any, ns: int) -> None:
-            w.write_msg(topic, msg, ns)
-
-        written_events = 0
-        walked = [False]  # a walking bout has begun (the next one opens a new file)
-        last_bout: Any = False  # no bout seen yet (None is the rest)
-        target_written = False
-        rate = cfg.sim.sample_rate_hz
-        events = loop.events
-        n_T, tau_T, g2_T = 0, 0.0, 0.0  # samples, Σ|τ| and Σg² in the T sessions
-
-        def on_sample(k, s, ps, cmd, bout) -> None:
-            nonlocal written_events, last_bout, target_written, n_T, tau_T, g2_T
-            ns = sample_stamp_ns(k, rate)  # = loop.stamp_ns(k)
-            if report is not None and ns >= next_report[0]:
-                next_report[0] += report_every
-                report(ns * 1e-9)
-            if bout is not last_bout:
-                if bout is not None and bout.walking and walked[0]:
-                    flush()  # a file per walking bout, as the recorder writes one (split_by_bout)
-                    w.roll()
-                walked[0] = walked[0] or (bout is not None and bout.walking)
-                last_bout = bout
-                write(STATE_TOPIC, String(data=bout.label if bout is not None else "rest"), ns)
-            if not target_written and loop.target_done:
-                target_written = True
-                write(TARGET_TOPIC, multiarray_record(encode_target(np.radians(loop.impedance.target.samples_deg))), ns)
-            if s.heel_strikes:
-                for h in s.heel_strikes:
-                    hns = event_stamp_ns(h)
-                    write(HEEL_STRIKE_TOPIC, Header(stamp=stamp(hns), frame_id="ankle"), hns)
-            ns_(ns)
-            pos_(s.angle_rad)
-            vel_(s.velocity_rad_s)
-            eff_(s.torque_nm)
-            if len(js[0]) >= JS_BLOCK:
-                flush()
-            if len(events) > written_events:
-                for e in events[written_events:]:
-                    if e.kind == "landscape":
-                        write(LANDSCAPE_TOPIC, multiarray_record(encode_landscape(*e.value)), ns)
-                    elif e.kind == "J":
-                        write(EPOCH_COST_TOPIC, Float64(data=float(e.value)), ns)
-                    elif e.kind == "mode":
-                        write(MODE_TOPIC, String(data=str(e.value)), ns)
-                written_events = len(events)
-            if bout is not None and bout.assist:
-                n_T += 1
-                tau_T += abs(cmd.tau_nm)
-                g2_T += cmd.g * cmd.g
-
-        loop.on_sample = on_sample
+        loop = ClosedLoop(cfg, seed=job.seed * 1000 + job.subject_index)
+        out = SubjectBag(w, loop, report)
+        loop.on_sample = out.on_sample
         loop.run()
-        flush()
-    n_t = max(n_T, 1)
-    from session_analysis.session_data import load_session
-    from session_analysis.statistics import analyse_session
-
+        out.flush()
     t_run = time.perf_counter()
     result = analyse_session(load_session(bag_path))  # the bag as written, by pi2aan-analyze's code
     t_end = time.perf_counter()
+    sim_s = loop.samples / cfg.sim.sample_rate_hz
     if report is not None:
-        report(loop.samples / cfg.sim.sample_rate_hz)
+        report(sim_s)
+    n_t = max(out.assist.n, 1)
     return {"result": result, "run_wall_s": t_run - t_start, "analysis_wall_s": t_end - t_run, "bag": str(bag_path),
-            "subject": job.subject_index, "sim_seconds": loop.samples / cfg.sim.sample_rate_hz,
-            "mean_abs_tau_T_nm": tau_T / n_t, "mean_g2_T": g2_T / n_t}
+            "subject": job.subject_index, "sim_seconds": sim_s,
+            "mean_abs_tau_T_nm": out.assist.abs_tau_nm / n_t, "mean_g2_T": out.assist.g2 / n_t}
 
 
 def _subject_task(job: SubjectJob, report: Callable[[float], None]) -> dict[str, Any]:
@@ -349,7 +190,7 @@ def prepare_study(learner: str, subjects: int, seed: int, out: str | Path, profi
     for j in jobs:
         for stale in Path(j.bag).parent.glob(f".{j.name}.partial-*"):
             shutil.rmtree(stale, ignore_errors=True)  # a task that did not finish: never a result
-        done = _load_done(j) if resume else None
+        done = load_done(j) if resume else None
         if done is not None:
             stats[j.name] = done
         elif Path(j.bag).exists() or result_path(j).exists():
@@ -475,7 +316,8 @@ def engine_spec(a: argparse.Namespace) -> EngineSpec:
 
 def run_command(prog: str, body: Callable[[], Any]) -> int:
     """The exit-code convention (docs/cli.md, gait_common.cli): 0 done, 1 incomplete, 2 bad options or
-    configuration (an --out in the way), 130 Ctrl-C (finish with --resume), 143 SIGTERM."""
+    configuration (a ConfigError, or an --out in the way), 130 Ctrl-C (finish with --resume), 143
+    SIGTERM. Any other exception is a bug and keeps its traceback (a ValueError is not an option)."""
     from gait_common.cli import Failed, run_main
     from gait_common.config import ConfigError
 
@@ -484,9 +326,7 @@ def run_command(prog: str, body: Callable[[], Any]) -> int:
             body()
         except StudyIncomplete as exc:
             raise Failed(f"incomplete: {exc}") from None
-        except ConfigError:
-            raise
-        except (FileExistsError, ValueError) as exc:
+        except FileExistsError as exc:  # an --out in the way; ConfigError goes to run_main as it is
             raise ConfigError(str(exc)) from None
         except KeyboardInterrupt:
             print(f"{prog}: interrupted (SIGINT); run the same command with --resume to finish", file=sys.stderr)

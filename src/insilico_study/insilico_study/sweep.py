@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from gait_common.config import ConfigError
 from gait_phase.config import PhaseEstimatorConfig
 from orthosis_sim.config import PERSON_FIELDS, SimConfig
 from pi2aan_controller.config import ImpedanceConfig, PI2AANConfig
@@ -107,11 +108,11 @@ def _check_name(name: str) -> None:
     elif prefix in SECTIONS:
         known = tuple(f.name for _, cls in SECTIONS[prefix] for f in fields(cls))
     else:
-        raise ValueError(f"--vary {name}: expected a name person.X, controller.X, sim.X or phase.X")
+        raise ConfigError(f"--vary {name}: expected a name person.X, controller.X, sim.X or phase.X")
     if field not in known:
         close = difflib.get_close_matches(field, known, n=1)
         hint = f" (did you mean '{prefix}.{close[0]}'?)" if close else ""
-        raise ValueError(f"--vary {name}: no parameter '{field}' in {prefix}{hint}")
+        raise ConfigError(f"--vary {name}: no parameter '{field}' in {prefix}{hint}")
 
 
 def parse_vary(text: str) -> Vary:
@@ -119,19 +120,19 @@ def parse_vary(text: str) -> Vary:
     name, sep, spec = text.partition("=")
     name = name.strip()
     if not sep or not spec.strip():
-        raise ValueError(f"--vary {text!r}: expected NAME=LO:HI, NAME=LO:HI:log or NAME=A,B,C")
+        raise ConfigError(f"--vary {text!r}: expected NAME=LO:HI, NAME=LO:HI:log or NAME=A,B,C")
     _check_name(name)
     if ":" in spec:
         parts = spec.split(":")
         log = len(parts) == 3 and parts[2].strip() == "log"
         if len(parts) not in (2, 3) or (len(parts) == 3 and not log):
-            raise ValueError(f"--vary {text!r}: expected LO:HI or LO:HI:log")
+            raise ConfigError(f"--vary {text!r}: expected LO:HI or LO:HI:log")
         try:
             lo, hi = float(parts[0]), float(parts[1])
         except ValueError:
-            raise ValueError(f"--vary {text!r}: LO and HI must be numbers") from None
+            raise ConfigError(f"--vary {text!r}: LO and HI must be numbers") from None
         if not lo < hi or (log and lo <= 0):
-            raise ValueError(f"--vary {text!r}: expected LO < HI" + (" and LO > 0 for :log" if log else ""))
+            raise ConfigError(f"--vary {text!r}: expected LO < HI" + (" and LO > 0 for :log" if log else ""))
         return Vary(name, lo, hi, log)
     return Vary(name, values=tuple(_number(v, name) for v in spec.split(",")))
 
@@ -139,7 +140,7 @@ def parse_vary(text: str) -> Vary:
 def design(vary: list[Vary], samples: int | None, levels: int, seed: int) -> list[dict[str, Any]]:
     """The points: a Latin hypercube of ``samples`` points over the ranges, or a grid."""
     if not vary:
-        raise ValueError("expected at least one --vary")
+        raise ConfigError("expected at least one --vary")
     ranges = [v for v in vary if v.is_range]
     lists = [v for v in vary if not v.is_range]
     if samples:
@@ -154,7 +155,7 @@ def design(vary: list[Vary], samples: int | None, levels: int, seed: int) -> lis
             points.append(p)
         return points
     if levels < 1:
-        raise ValueError(f"--levels {levels}: expected >= 1")
+        raise ConfigError(f"--levels {levels}: expected >= 1")
     axes = [[v.at(k / (levels - 1)) if levels > 1 else v.at(0.5) for k in range(levels)] if v.is_range
             else list(v.values) for v in vary]
     return [dict(zip([v.name for v in vary], combo)) for combo in itertools.product(*axes)]
@@ -283,7 +284,7 @@ def run_sweep(vary: list[Vary], subjects: int, seed: int, out: str | Path, profi
     mf = out / "sweep.json"
     if mf.exists():
         if json.loads(mf.read_text()) != json.loads(json.dumps(manifest)):
-            raise ValueError(f"{mf}: another sweep's design is in {out}; expected the same command (use a new --out)")
+            raise ConfigError(f"{mf}: another sweep's design is in {out}; expected the same command (use a new --out)")
         if not resume:
             raise FileExistsError(f"{mf} exists: choose an empty --out folder, or --resume")
     # every point checked (prepare_study refuses a bad one before it writes) before the design is
@@ -344,7 +345,7 @@ def main(argv: list[str] | None = None) -> int:
         names = [v.name for v in vary]
         twice = sorted({n for n in names if names.count(n) > 1})
         if twice:
-            raise ValueError(f"--vary {twice[0]}: given {names.count(twice[0])} times; expected each parameter once")
+            raise ConfigError(f"--vary {twice[0]}: given {names.count(twice[0])} times; expected each parameter once")
         design(vary, a.samples, a.levels, a.seed)  # a bad design is refused before any engine starts
         with make_engine(engine_spec(a)) as eng:
             run_sweep(vary, a.subjects, a.seed, a.out, a.profile, a.samples, a.levels, a.learner, a.config, eng,
