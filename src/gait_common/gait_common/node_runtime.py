@@ -19,12 +19,19 @@ from typing import Any, TypeVar
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy_impl
 from rclpy.node import Node
 
 from .config import Config, ConfigError, misspelt_section
 from .params import ParamsFile, did_you_mean, read_params_file
 from .realtime import RT_PRIORITY_ENV, apply_rt_priority
+
+#: what rclpy raises from a call on a node whose context was shut down under it (a signal during
+#: shutdown): RCLError ("context is not valid"), InvalidHandle (a destroyed entity) and the
+#: executor's ExternalShutdownException. Callers that stop quietly then catch these, nothing else.
+SHUTDOWN_ERRORS: tuple[type[BaseException], ...] = (_rclpy_impl.RCLError, InvalidHandle, ExternalShutdownException)
 
 C = TypeVar("C", bound=Config)
 
@@ -257,7 +264,7 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception:
+    except SHUTDOWN_ERRORS:
         # A signal that lands while an executor builds its wait set surfaces as an RCLError
         # ("context is not valid"): a clean stop, since the context is shut down already.
         if rclpy.ok():
@@ -266,7 +273,7 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
         if node is not None:
             try:
                 node.destroy_node()
-            except Exception:
+            except SHUTDOWN_ERRORS:  # its context went first: nothing left to destroy
                 pass
         if rclpy.ok():
             rclpy.try_shutdown()

@@ -188,8 +188,8 @@ def _dask_report(key: str, sim_s: float) -> None:
         from distributed import get_worker
 
         get_worker().log_event(PROGRESS_TOPIC, (key, sim_s))
-    except Exception:  # not on a worker (a test calling the task directly): no progress
-        pass
+    except (ValueError, OSError):  # not on a worker (a test calling the task directly), or its comm closed
+        pass  # progress only: the task's result still reaches the client
 
 
 def _dask_task(fn: TaskFn, key: str, job: Any) -> TaskOutcome:
@@ -335,7 +335,7 @@ class DaskEngine(Engine):
     def close(self) -> None:
         try:
             self.client.unsubscribe_topic(PROGRESS_TOPIC)
-        except Exception:
+        except (ValueError, OSError):  # never subscribed (no task ran), or the scheduler is gone
             pass
         self.client.close()
         if self._cluster is not None:

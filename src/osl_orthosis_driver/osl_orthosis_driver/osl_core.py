@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import os
 import random
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -182,5 +183,6 @@ class OslCore:
         for dev in (self.actuator, self.loadcell):
             try:
                 dev.stop()
-            except Exception:
-                pass
+            except Exception as exc:  # a device library's failure, whatever its kind: never silent
+                print(f"osl_driver: could not stop {type(dev).__name__}: {type(exc).__name__}: {exc}",
+                      file=sys.stderr, flush=True)

@@ -11,6 +11,7 @@ gait_common.device_contract, so every backend offers exactly the same boundary.
 
 from __future__ import annotations
 
+import sys
 import threading
 from collections.abc import Callable
 from typing import Any, Protocol
@@ -25,7 +26,7 @@ from std_srvs.srv import SetBool, Trigger
 from gait_common import device_contract as dc
 from gait_common.config import ConfigError
 from gait_common.messages import joint_values, node_topic, stamp_s, topic_qos
-from gait_common.node_runtime import diagnostic_status, publish_diagnostics
+from gait_common.node_runtime import SHUTDOWN_ERRORS, diagnostic_status, publish_diagnostics
 
 from .driver_core import Sample
 
@@ -93,7 +94,7 @@ class DeviceNode(Node):
             try:
                 for s in samples:
                     self.publish_sample(s)
-            except Exception:  # the context was shut down under us
+            except SHUTDOWN_ERRORS:  # the context was shut down under us
                 return
             if fault1 or fault2:
                 self.publish_diag()
@@ -162,7 +163,7 @@ class DeviceNode(Node):
         with self.diag_lock:
             try:
                 publish_diagnostics(self, self.pub_diag, [diagnostic_status(self, level, message, values)])
-            except Exception:
+            except SHUTDOWN_ERRORS:  # a timer that fires while the node shuts down
                 pass
 
     def destroy_node(self):
@@ -173,7 +174,8 @@ class DeviceNode(Node):
             with self.lock:
                 try:
                     self.core.stop(self.now())  # leave the device stopped
-                except Exception:
-                    pass
+                except Exception as exc:  # any core's, any device's failure: never silent
+                    print(f"{self.get_name()}: could not stop the device on shutdown: {type(exc).__name__}: {exc}",
+                          file=sys.stderr, flush=True)
                 self.core.close()
         return super().destroy_node()

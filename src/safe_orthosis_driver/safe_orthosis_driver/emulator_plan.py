@@ -25,8 +25,10 @@ class PlanFollower:
         from std_msgs.msg import String
 
         from gait_common.messages import node_topic, topic_qos
+        from gait_common.node_runtime import SHUTDOWN_ERRORS
 
         self._rclpy = rclpy
+        self._shutdown_errors = SHUTDOWN_ERRORS
         self.context = rclpy.Context()
         rclpy.init(args=args, context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("board_emulator", context=self.context)
@@ -42,7 +44,7 @@ class PlanFollower:
         try:
             while self.context.ok():
                 self.executor.spin_once(timeout_sec=0.1)
-        except Exception:  # context shut down under us
+        except self._shutdown_errors:  # context shut down under us
             pass
 
     def _on_plan(self, msg) -> None:
@@ -68,6 +70,6 @@ class PlanFollower:
     def close(self) -> None:
         try:
             self._rclpy.try_shutdown(context=self.context)
-        except Exception:
+        except self._shutdown_errors:  # shut down already
             pass
         self.thread.join(timeout=2.0)

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rosbags.serde import SerdeError
 
 from gait_common.contract import (
     EPOCH_COST_TOPIC,
@@ -37,6 +38,11 @@ TOPICS = (
     MODE_TOPIC,
     STATE_TOPIC,
 )
+
+#: what a malformed message raises on its way in: rosbags' CDR decoder (SerdeError), the layout
+#: decoders and field checks (ValueError), the fast joint-state path (struct.error), a field array
+#: shorter than the name list (IndexError)
+MALFORMED: tuple[type[Exception], ...] = (SerdeError, ValueError, struct.error, IndexError)
 
 
 # ---- reading ------------------------------------------------------------------------------
@@ -197,7 +203,7 @@ class _Collector:
                        if "ankle" in msg.name else None)
         except (BagError, KeyError):
             raise
-        except Exception:  # a malformed message: counted by the caller, never propagated
+        except MALFORMED:  # a malformed message: counted by the caller, never propagated
             return None
         if got is None or not math.isfinite(got[1]):
             return None
@@ -239,7 +245,7 @@ class _Collector:
                     self.drop(topic)
         except (BagError, KeyError) as exc:
             raise BagError(f"{self.path}: {exc}") from None
-        except Exception:  # a malformed message: counted, never propagated
+        except MALFORMED:  # a malformed message: counted, never propagated
             self.drop(topic)
 
     def session(self) -> SessionData:

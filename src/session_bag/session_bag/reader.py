@@ -118,9 +118,11 @@ class BagReader:
             yield topic, stamp, msg
 
     def close(self) -> None:
+        from rosbags.rosbag2 import ReaderError
+
         try:
             self._reader.close()
-        except Exception:
+        except (ReaderError, OSError):  # not open (a failed open), or the file went away
             pass
 
     def __enter__(self) -> BagReader:
@@ -174,7 +176,7 @@ def bag_storage(path: Path, info: Any = None) -> None:
     if info is None:
         try:
             info = yaml.load((path / METADATA).read_text(), Loader=YAML_LOADER)["rosbag2_bagfile_information"]
-        except Exception:
+        except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError):
             return  # no readable metadata: the readers and recover say so themselves
     storage = info.get("storage_identifier", "mcap") if isinstance(info, dict) else "mcap"
     if storage != "mcap":

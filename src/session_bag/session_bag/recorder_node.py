@@ -25,7 +25,7 @@ from gait_common.config import ConfigError
 from gait_common.contract import DIAGNOSTICS_TOPIC, JOINT_STATES_TOPIC, PHASE_TOPIC, PLAN_TOPIC, TORQUE_COMMAND_TOPIC
 from gait_common.lockstep import ProgressReporter
 from gait_common.messages import message_class, node_topic, topic_qos
-from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.node_runtime import SHUTDOWN_ERRORS, declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
 
 from .layout import BagError, latched_qos, qos_from_graph, volatile_qos
@@ -169,7 +169,7 @@ class SessionRecorder(Node):
         channel to metadata.yaml's topic by its QoS, so it must never change within a bag."""
         try:
             pubs = self.get_publishers_info_by_topic(topic)
-        except Exception:  # the graph is not available (shutting down)
+        except SHUTDOWN_ERRORS:  # the graph is not available (shutting down)
             pubs = []
         if pubs and len(pubs) > self._offered.get(topic, 0):
             self.writer.set_qos(topic, [qos_from_graph(p.qos_profile) for p in pubs])

@@ -287,7 +287,7 @@ def _listed(text: str | None) -> tuple[list[str] | None, dict[str, str]]:
         info = yaml.load(text, Loader=YAML_LOADER)["rosbag2_bagfile_information"]
         files = [str(f) for f in info.get("relative_file_paths") or []]
         custom = {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
-    except Exception:
+    except (yaml.YAMLError, KeyError, TypeError, AttributeError):  # not YAML, or not a rosbag2 metadata mapping
         return None, {}
     return files, custom
 
