@@ -3,11 +3,15 @@
 Both join `/gait/phase` with `/orthosis/joint_states` by stamp, take each sample's stride from the
 `/gait/stride` events (:class:`gait_common.topic_layouts.StrideTrack`), follow `/session/plan` and
 `/session/target_trajectory`, and drop malformed input with a count and a diagnostic. The
-subclass provides ``process()`` (what to do with the joined samples) and ``set_target(samples)``.
+subclass provides ``process()`` (what to do with the joined samples) and ``set_target(samples)``,
+declared abstract here, and ``counts`` before it calls :meth:`JoinedSampleInputs.init_inputs`.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -31,8 +35,22 @@ def named(topic: str, exc: Exception) -> str:
     return text if text.startswith(topic) else f"{topic}: {text}"
 
 
-class JoinedSampleInputs:
-    """Mixin for an rclpy Node: subscriptions, the stamp join, the plan and drop accounting."""
+class JoinedSampleInputs(ABC):
+    """Mixin for an rclpy Node: subscriptions, the stamp join, the plan and drop accounting.
+
+    What it needs from the class it is mixed into: an rclpy ``Node`` (``create_subscription``,
+    ``get_logger``), ``counts`` (the node's diagnostics counters, set before :meth:`init_inputs`)
+    and the two abstract methods below, which a subclass that lacks one cannot be made without."""
+
+    counts: dict[str, int]
+
+    @abstractmethod
+    def process(self) -> None:
+        """Handle what the join has completed (called after every input that may complete a sample)."""
+
+    @abstractmethod
+    def set_target(self, samples_rad: np.ndarray) -> None:
+        """Take a new θ_d (validated by the decoder; ValueError if the node refuses it)."""
 
     def init_inputs(self) -> None:
         self.plan: Plan | None = None
@@ -57,7 +75,7 @@ class JoinedSampleInputs:
         try:
             (theta,) = joint_values(msg, "ankle", "position")
         except ValueError as exc:
-            return self.drop(f"/orthosis/joint_states: {exc}")
+            return self.drop(f"{JOINT_STATES_TOPIC}: {exc}")
         self.join.add_right(stamp_ns(msg.header.stamp), theta)
         self.process()
 
