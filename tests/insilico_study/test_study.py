@@ -34,13 +34,14 @@ def test_study_writes_analysable_bags_and_the_summary_contract(tmp_path):
 
 def test_subject_bag_holds_the_closed_loop_learning_trajectory(tmp_path):
     """The study records exactly what the in-process loop learned (same seeds, same config)."""
-    from insilico_study.closed_loop import ClosedLoop, load_closed_loop_config
+    from insilico_study.closed_loop import ClosedLoop, load_closed_loop_config, subject_seed
 
     job = SubjectJob(str(tmp_path / "s0"), str(ROOT / "config"), "short", 3, 1, "pi2aan", TINY)
     record_subject(job)
     data = load_session(tmp_path / "s0")
     over = {**TINY, "learner": {"learner": "pi2aan"}, "sim": {"subject_index": 1, "population_seed": 3}}
-    loop = ClosedLoop(load_closed_loop_config(ROOT / "config", "short", 3 + 1, overrides=over), seed=3 * 1000 + 1).run()
+    loop = ClosedLoop(load_closed_loop_config(ROOT / "config", "short", 3 + 1, overrides=over),
+                      seed=subject_seed(3, 1)).run()
     expect = [e.value[0] for e in loop.events if e.kind == "landscape"]
     got = [w for _, w, _ in data.landscapes]
     assert len(got) == len(expect) > 2

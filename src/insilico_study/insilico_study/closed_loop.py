@@ -37,7 +37,13 @@ from pi2aan_controller.learning_loop import LearningLoop
 from training_session.protocol import ProfileConfig, SessionConfig, load_profile
 from training_session.timeline import SessionTimeline
 
-__all__ = ["ClosedLoopConfig", "ClosedLoop", "LearningEvent", "load_closed_loop_config", "to_stamp_s"]
+__all__ = ["ClosedLoopConfig", "ClosedLoop", "LearningEvent", "load_closed_loop_config", "subject_seed", "to_stamp_s"]
+
+
+def subject_seed(population_seed: int, subject_index: int) -> int:
+    """The closed loop's seed of subject ``subject_index`` of a population: the one rule of the
+    study, the phase floor and the decomposition, so that each measures the study's subjects."""
+    return population_seed * 1000 + subject_index
 
 def to_stamp_s(t: float) -> float:
     """An event time as it reads back from its builtin_interfaces/Time stamp (integer ns)."""

@@ -42,7 +42,7 @@ from pi2aan_controller.stride import NormalisedStrideErrors, StrideErrorAccumula
 from pi2aan_controller.target import Target
 from training_session.protocol import make_plan
 
-from .closed_loop import ClosedLoop, ClosedLoopConfig, load_closed_loop_config, to_stamp_s
+from .closed_loop import ClosedLoop, ClosedLoopConfig, load_closed_loop_config, subject_seed, to_stamp_s
 from .study import ROOT_CONFIG
 
 __all__ = ["FRAMES", "ESTIMATORS", "JStats", "frozen", "stride_costs", "j_stats", "decompose", "learning_j",
@@ -208,7 +208,7 @@ def decompose(config_dir: str | Path = ROOT_CONFIG, profile: str = "paper", seed
 
     for i in subjects:
         person = cfg.sim.replace(subject_index=i, population_seed=seed).make_subject()
-        sim_seed = seed * 1000 + i  # the study's seed of subject i
+        sim_seed = subject_seed(seed, i)
         add("true, no variability", _costs(_run(cfg, frozen(person, False), sim_seed, None, None), "true", cfg))
         rec = _run(cfg, frozen(person, True), sim_seed, None, None)
         add("true", _costs(rec, "true", cfg))

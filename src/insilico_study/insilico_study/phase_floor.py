@@ -22,7 +22,7 @@ import numpy as np
 
 from pi2aan_controller.impedance import deadband
 
-from .closed_loop import ClosedLoop, load_closed_loop_config
+from .closed_loop import ClosedLoop, load_closed_loop_config, subject_seed
 from .study import ROOT_CONFIG
 
 __all__ = ["PhaseFloor", "measure_phase_floor"]
@@ -65,7 +65,7 @@ def measure_phase_floor(config_dir: str | Path = ROOT_CONFIG, profile: str = "sh
         ref_hat.append(math.degrees(cmd.theta_d_rad))
         true_phase.append(s.true_phase)
 
-    loop = ClosedLoop(cfg, seed=seed * 1000 + subject_index, on_sample=on_sample)
+    loop = ClosedLoop(cfg, seed=subject_seed(seed, subject_index), on_sample=on_sample)
     loop.run(until=until)
     if not dphi:
         raise ValueError("measure_phase_floor: no assisted walking sample in the protocol")

@@ -39,7 +39,7 @@ from typing import Any
 from gait_common.cli import ArgumentParser, writable_folder
 from gait_common.config import ConfigError
 
-from .closed_loop import ClosedLoop, load_closed_loop_config
+from .closed_loop import ClosedLoop, load_closed_loop_config, subject_seed
 from .engine import Engine, EngineSpec, make_engine
 from .progress import StudyProgress
 from .subject_bag import SubjectBag
@@ -129,7 +129,7 @@ def record_subject(job: SubjectJob, report: Callable[[float], None] | None = Non
     bag_path = Path(bag if bag is not None else job.bag)
     t_start = time.perf_counter()
     with BagWriter(bag_path, split_seconds=None, fsync=False) as w:
-        loop = ClosedLoop(cfg, seed=job.seed * 1000 + job.subject_index)
+        loop = ClosedLoop(cfg, seed=subject_seed(job.seed, job.subject_index))
         out = SubjectBag(w, loop, report)
         loop.on_sample = out.on_sample
         loop.run()
