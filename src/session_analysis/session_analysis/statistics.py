@@ -165,19 +165,8 @@ def _linreg(values: Sequence[float]) -> dict[str, float]:
             "r": float(res.rvalue), "n": int(ok.sum())}
 
 
-def group_statistics(results: Sequence[SessionResult]) -> GroupResult:
-    """Fig. 7: group means ±SE, B1 and B2, t-tests of PT against BSLN with Bonferroni correction.
-
-    With several subjects the t-test is on the per-subject differences PT − BSLN (against 0);
-    with one subject it is on that subject's PT stride errors against its BSLN mean.
-    """
-    from scipy import stats
-
-    labels: list[str] = []
-    for r in results:
-        for lab in r.bouts:
-            if lab not in labels:
-                labels.append(lab)
+def _rms_by_bout(results: Sequence[SessionResult], labels: list[str]) -> tuple[dict[str, float], dict[str, float]]:
+    """Mean and SE of each bout's RMS error: across subjects, or with one subject across its strides."""
     rms_mean: dict[str, float] = {}
     rms_se: dict[str, float] = {}
     for lab in labels:
@@ -190,6 +179,47 @@ def group_statistics(results: Sequence[SessionResult]) -> GroupResult:
         else:
             rms_mean[lab] = float(np.mean(vals)) if vals.size else float("nan")
             rms_se[lab] = float(np.std(vals, ddof=1) / math.sqrt(vals.size)) if vals.size > 1 else float("nan")
+    return rms_mean, rms_se
+
+
+def _pt_test(results: Sequence[SessionResult], lab: str, n_tests: int) -> dict[str, float]:
+    """The t-test of PT bout ``lab`` against BSLN, Bonferroni-corrected for ``n_tests`` tests."""
+    from scipy import stats
+
+    if len(results) > 1:
+        d = np.array(
+            [r.bouts[lab].rms_error_deg - r.bouts["BSLN"].rms_error_deg
+             for r in results if lab in r.bouts and "BSLN" in r.bouts]
+        )
+        d = d[np.isfinite(d)]
+        sample, popmean, test = d, 0.0, "per-subject PT − BSLN against 0"
+    else:
+        r = results[0]
+        sample = r.bouts[lab].errors.rms_full if lab in r.bouts else np.zeros(0)
+        popmean = r.bouts["BSLN"].rms_error_deg if "BSLN" in r.bouts else float("nan")
+        test = "PT stride RMS errors against the BSLN mean"
+    if (sample.size >= 2 and math.isfinite(popmean)
+            and np.std(sample) > 1e-9 * max(1.0, abs(float(np.mean(sample))))):
+        res = stats.ttest_1samp(sample, popmean)
+        p = float(res.pvalue)
+        return {"t": float(res.statistic), "p": p, "p_bonferroni": min(1.0, p * n_tests),
+                "n": int(sample.size), "mean_diff_deg": float(np.mean(sample) - popmean), "test": test}
+    return {"t": float("nan"), "p": float("nan"), "p_bonferroni": float("nan"), "n": int(sample.size),
+            "mean_diff_deg": float("nan"), "test": test}
+
+
+def group_statistics(results: Sequence[SessionResult]) -> GroupResult:
+    """Fig. 7: group means ±SE, B1 and B2, t-tests of PT against BSLN with Bonferroni correction.
+
+    With several subjects the t-test is on the per-subject differences PT − BSLN (against 0);
+    with one subject it is on that subject's PT stride errors against its BSLN mean.
+    """
+    labels: list[str] = []
+    for r in results:
+        for lab in r.bouts:
+            if lab not in labels:
+                labels.append(lab)
+    rms_mean, rms_se = _rms_by_bout(results, labels)
     t_labels = [lab for lab in T_LABELS if any(lab in r.on_time_pct for r in results)]
     on_time_mean = {lab: float(np.mean([r.on_time_pct[lab] for r in results if lab in r.on_time_pct]))
                     for lab in t_labels}
@@ -205,29 +235,7 @@ def group_statistics(results: Sequence[SessionResult]) -> GroupResult:
     B1 = _linreg(latter_means)
     B2 = _linreg([on_time_mean[lab] for lab in t_labels])
     pt_labels = [lab for lab in labels if lab.startswith("PT-")]
-    t_tests: dict[str, dict[str, float]] = {}
-    for lab in pt_labels:
-        if len(results) > 1:
-            d = np.array(
-                [r.bouts[lab].rms_error_deg - r.bouts["BSLN"].rms_error_deg
-                 for r in results if lab in r.bouts and "BSLN" in r.bouts]
-            )
-            d = d[np.isfinite(d)]
-            sample, popmean, test = d, 0.0, "per-subject PT − BSLN against 0"
-        else:
-            r = results[0]
-            sample = r.bouts[lab].errors.rms_full if lab in r.bouts else np.zeros(0)
-            popmean = r.bouts["BSLN"].rms_error_deg if "BSLN" in r.bouts else float("nan")
-            test = "PT stride RMS errors against the BSLN mean"
-        if (sample.size >= 2 and math.isfinite(popmean)
-                and np.std(sample) > 1e-9 * max(1.0, abs(float(np.mean(sample))))):
-            res = stats.ttest_1samp(sample, popmean)
-            p = float(res.pvalue)
-            t_tests[lab] = {"t": float(res.statistic), "p": p, "p_bonferroni": min(1.0, p * len(pt_labels)),
-                            "n": int(sample.size), "mean_diff_deg": float(np.mean(sample) - popmean), "test": test}
-        else:
-            t_tests[lab] = {"t": float("nan"), "p": float("nan"), "p_bonferroni": float("nan"), "n": int(sample.size),
-                            "mean_diff_deg": float("nan"), "test": test}
+    t_tests = {lab: _pt_test(results, lab, len(pt_labels)) for lab in pt_labels}
     return GroupResult(labels, rms_mean, rms_se, on_time_mean, g_mean, B1, B2, t_tests, len(results))
 
 
