@@ -59,14 +59,21 @@ def fig6(result, out: Path) -> Path:
 
 def fig6_figure(result):
     """The matplotlib figure of :func:`fig6` (not saved)."""
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
     plt = pyplot()
     fig = plt.figure(figsize=(12, 8.4))
     # the right-hand column is the legends': off the data
     grid = fig.add_gridspec(3, 2, height_ratios=[1.0, 1.2, 1.1], hspace=0.5, wspace=0.25,
                             left=0.07, right=0.8, top=0.93, bottom=0.07)
+    _fig6_training(fig, grid, result, plt)
+    _fig6_landscapes(fig, grid, result)
+    return fig
+
+
+def _fig6_training(fig, grid, result, plt) -> None:
+    """(a) J of the evaluation strides and g(φ_i) over the T sessions back to back, intervention shaded."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     ax_j = fig.add_subplot(grid[0, :])
     ax_g = fig.add_subplot(grid[1, :], sharex=ax_j)
     # a concatenated "training time" axis in minutes: T bouts back to back, as in Fig. 6(a)
@@ -113,6 +120,12 @@ def fig6_figure(result):
                     borderaxespad=0)
     ax_g.set_ylabel("g(φ_i) [1/deg]")
     ax_g.set_xlabel("training time [min]")
+
+
+def _fig6_landscapes(fig, grid, result) -> None:
+    """(b), (c): the stiffest intervention landscape of T-1 and of T-4, on one y-scale."""
+    from matplotlib.patches import Patch
+
     # (b) and (c) are compared by eye (T-1 against T-4): one y-scale
     shown = [result.g_max_intervention.get(lab) for lab in ("T-1", "T-4")]
     top = max((max(g) for g in shown if g), default=0.0)
@@ -135,17 +148,23 @@ def fig6_figure(result):
         axes[0].set_ylim(min(0.0, bottom * 1.1), top * 1.1 if top > 0.0 else 1.0)
     axes[1].legend(handles=[Patch(color="0.6", label="stance kernels"), Patch(color="tab:blue", label="swing kernels")],
                    fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
-    return fig
 
 
 def fig7(results: Sequence, group, out: Path) -> Path:
     """(a) mean g(φ_6…φ_10) in intervention and on-time per T, with regression slopes B1, B2;
     (b) RMS errors of every walking bout (±1 SE), ⋄ where the Bonferroni-adjusted p < 0.0001."""
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
-
     plt = pyplot()
     fig, (ax_a, ax_b) = plt.subplots(1, 2, figsize=(13, 5.4))
+    _fig7_training(ax_a, group, plt)
+    _fig7_errors(ax_b, group)
+    fig.tight_layout()
+    path = _save(fig, out, "fig7_group")
+    plt.close(fig)
+    return path
+
+
+def _fig7_training(ax_a, group, plt) -> None:
+    """(a) the swing kernels' g in intervention and the on-time per T session, with B1 and B2."""
     t_labels = list(group.on_time_mean)
     x = np.arange(1, len(t_labels) + 1)
     ax_on = ax_a.twinx()
@@ -174,6 +193,13 @@ def fig7(results: Sequence, group, out: Path) -> Path:
     if handles:  # below the panel, off the data
         ax_a.legend(handles=handles, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2,
                     frameon=False)
+
+
+def _fig7_errors(ax_b, group) -> None:
+    """(b) RMS error of every walking bout (±1 SE), ⋄ where the Bonferroni-adjusted p < 0.0001."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     labels = group.labels
     xb = np.arange(len(labels))
     means = [group.rms_mean[lab] for lab in labels]
@@ -201,7 +227,3 @@ def fig7(results: Sequence, group, out: Path) -> Path:
         legend_b.append(Line2D([], [], marker="D", ms=6, mfc="none", mec="k", ls="none",
                                label="PT against BSLN: t-test (report.md), Bonferroni-adjusted p < 0.0001"))
     ax_b.legend(handles=legend_b, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
-    fig.tight_layout()
-    path = _save(fig, out, "fig7_group")
-    plt.close(fig)
-    return path
