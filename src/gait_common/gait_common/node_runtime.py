@@ -183,6 +183,68 @@ def check_declared(node: Node, files: list[ParamsFile], cli_names: list[str]) ->
             raise ConfigError(f"-p {key}: unknown parameter of node '{name}'; {did_you_mean(key, declared)}")
 
 
+class _Stop(threading.Event):
+    """Set by SIGINT/SIGTERM where the node handles its own signals; ``signum`` says which."""
+
+    signum: int = signal.SIGINT
+
+    def on_signal(self, signum: int, _frame: Any) -> None:
+        self.signum = signum
+        self.set()
+
+
+def _init_rclpy(argv: list[str], stop: _Stop | None) -> str | None:
+    """rclpy.init; with ``stop``, SIGINT/SIGTERM set it instead of rclpy's handlers shutting down.
+    Returns None, or the first line of rcl's refusal of an argument (not its traceback)."""
+    from rclpy.signals import SignalHandlerOptions
+
+    try:
+        if stop is None:
+            rclpy.init(args=argv)
+            return None
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except (_rclpy_impl.RCLError, _rclpy_impl.UnknownROSArgsError) as exc:
+        text = str(exc).strip()
+        return text.splitlines()[0] if text else type(exc).__name__
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, stop.on_signal)
+    return None
+
+
+def _destroy(node: Node | None) -> None:
+    if node is not None:
+        try:
+            node.destroy_node()
+        except SHUTDOWN_ERRORS:  # its context went first: nothing left to destroy
+            pass
+    if rclpy.ok():
+        rclpy.try_shutdown()
+
+
+def _spin(node: Node, executor: str, stop: _Stop, drain_s: float, own_signals: bool) -> Any:
+    """Spin ``node`` until shutdown or ``stop``; then drain for up to ``drain_s``. Returns the executor."""
+    if executor == "events":
+        from rclpy.experimental import EventsExecutor
+
+        ex: Any = EventsExecutor()
+        ex.add_node(node)
+        # EventsExecutor.spin() of the Jazzy wheels busy-loops without running callbacks
+        # (seen on this machine, rclpy 7.1.6); spin_once in a loop works and keeps its CPU saving.
+        while rclpy.ok() and not stop.is_set():
+            ex.spin_once(timeout_sec=0.2 if drain_s > 0.0 else 0.5)
+        if stop.is_set():
+            drain(ex, drain_s)
+        return ex
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    if own_signals:
+        while rclpy.ok() and not stop.is_set():
+            ex.spin_once(timeout_sec=0.2)
+    else:
+        ex.spin()
+    return ex
+
+
 def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executor: str = "single", usage: str = "",
              drain_s: float = 0.0, on_stop: Callable[[N, int], int] | None = None) -> int:
     """Initialise rclpy, build the node, spin until Ctrl-C/SIGTERM; exit 2 on a bad parameter.
@@ -211,53 +273,20 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
     except ConfigError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
         return 2
-    stop = threading.Event()
-    stop_signal: list[int] = []
-
-    def _on_signal(signum: int, _frame: Any) -> None:
-        stop_signal.append(signum)
-        stop.set()
-
+    stop = _Stop()
     own_signals = drain_s > 0.0 or on_stop is not None
-    try:
-        if own_signals:
-            from rclpy.signals import SignalHandlerOptions
-
-            rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                signal.signal(sig, _on_signal)
-        else:
-            rclpy.init(args=args if args is not None else sys.argv)
-    except Exception as exc:  # rcl refused an argument: one line, not its traceback
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"{prog}: error: ROS arguments: {first}; expected valid --ros-args", file=sys.stderr, flush=True)
+    refused = _init_rclpy(args if args is not None else sys.argv, stop if own_signals else None)
+    if refused is not None:
+        print(f"{prog}: error: ROS arguments: {refused}; expected valid --ros-args", file=sys.stderr, flush=True)
         return 2
     node = None
     code = 0
     try:
         node = factory()
         check_declared(node, files, cli_names)
-        if executor == "events":
-            from rclpy.experimental import EventsExecutor
-
-            ex = EventsExecutor()
-            ex.add_node(node)
-            # EventsExecutor.spin() of the Jazzy wheels busy-loops without running callbacks
-            # (seen on this machine, rclpy 7.1.6); spin_once in a loop works and keeps its CPU saving.
-            while rclpy.ok() and not stop.is_set():
-                ex.spin_once(timeout_sec=0.2 if drain_s > 0.0 else 0.5)
-            if stop.is_set():
-                drain(ex, drain_s)
-        else:
-            ex = SingleThreadedExecutor()
-            ex.add_node(node)
-            if own_signals:
-                while rclpy.ok() and not stop.is_set():
-                    ex.spin_once(timeout_sec=0.2)
-            else:
-                ex.spin()
+        ex = _spin(node, executor, stop, drain_s, own_signals)
         if stop.is_set() and on_stop is not None:
-            code = on_stop(node, stop_signal[0] if stop_signal else signal.SIGINT)
+            code = on_stop(node, stop.signum)
             drain(ex, 0.5, quiet_s=0.5)
     except ConfigError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
@@ -270,11 +299,5 @@ def run_node(factory: Callable[[], N], args: list[str] | None = None, *, executo
         if rclpy.ok():
             raise
     finally:
-        if node is not None:
-            try:
-                node.destroy_node()
-            except SHUTDOWN_ERRORS:  # its context went first: nothing left to destroy
-                pass
-        if rclpy.ok():
-            rclpy.try_shutdown()
+        _destroy(node)
     return code

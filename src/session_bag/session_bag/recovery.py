@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import os
 import re
-import struct
 import sys
 import time
 from dataclasses import dataclass, field
@@ -22,9 +21,8 @@ from typing import Any
 
 import yaml
 
-from .integrity import ChunkRef, Damage, FileCheck, check_file, chunk_records, chunk_ref_at, read_footer, summary_chunks
+from .integrity import FileCheck, check_file
 from .layout import (
-    MAGIC,
     METADATA,
     ROSBAG2_RECORD,
     YAML_LOADER,
@@ -37,8 +35,8 @@ from .layout import (
     rosbag2_record,
 )
 from .reader import UnsupportedStorageError, bag_storage
+from .salvage import Salvage, salvage
 
-_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_DATA_END = 0x03, 0x04, 0x05, 0x06, 0x0F
 CHUNK_NS = 1_000_000_000  # chunks of about a second in a rewritten file, as the recorder writes them
 
 
@@ -78,118 +76,8 @@ def _file_index(name: str) -> tuple[int, str]:
     return (int(m.group(1)) if m else 1 << 30, name)
 
 
-# ---- reading what is intact ------------------------------------------------------------------
-@dataclass
-class _Salvage:
-    schemas: dict[int, tuple[str, str, bytes]] = field(default_factory=dict)  # id -> name, encoding, data
-    channels: dict[int, tuple[str, str, int, dict[str, str]]] = field(default_factory=dict)
-    messages: list[tuple[int, int, int, int, bytes]] = field(default_factory=list)  # cid, seq, log, pub, data
-    damaged: list[Damage] = field(default_factory=list)
-    tail_at: int | None = None  # where a truncated file's unreadable tail starts
-
-
-def _string(data: bytes, pos: int) -> tuple[str, int]:
-    (n,) = struct.unpack_from("<I", data, pos)
-    return data[pos + 4 : pos + 4 + n].decode(), pos + 4 + n
-
-
-def _record(out: _Salvage, op: int, data: bytes, body: int, end: int) -> None:
-    """Parse one schema, channel or message record body (ValueError/struct.error if it does not)."""
-    if op == _OP_SCHEMA:
-        (sid,) = struct.unpack_from("<H", data, body)
-        name, q = _string(data, body + 2)
-        enc, q = _string(data, q)
-        (n,) = struct.unpack_from("<I", data, q)
-        if q + 4 + n > end:
-            raise ValueError("schema runs past its record")
-        out.schemas.setdefault(sid, (name, enc, bytes(data[q + 4 : q + 4 + n])))
-    elif op == _OP_CHANNEL:
-        cid, sid = struct.unpack_from("<HH", data, body)
-        topic, q = _string(data, body + 4)
-        enc, q = _string(data, q)
-        (n,) = struct.unpack_from("<I", data, q)
-        meta: dict[str, str] = {}
-        q += 4
-        stop = q + n
-        while q < stop:
-            k, q = _string(data, q)
-            v, q = _string(data, q)
-            meta[k] = v
-        if q != stop or stop > end:
-            raise ValueError("channel metadata does not parse")
-        out.channels.setdefault(cid, (topic, enc, sid, meta))
-    elif op == _OP_MESSAGE:
-        cid, seq, log, pub = struct.unpack_from("<HIQQ", data, body)
-        out.messages.append((cid, seq, log, pub, bytes(data[body + 22 : end])))
-
-
-def _salvage(path: Path, data: bytes) -> _Salvage:
-    """Every schema, channel and message of the file's intact chunks (and top-level records)."""
-    out = _Salvage()
-    foot = read_footer(data)
-    index: list[ChunkRef] = []
-    if foot is not None and foot[1]:
-        index = summary_chunks(data, foot[1], foot[0])
-        # the summary's schemas and channels first: copies that do not depend on any chunk
-        pos = foot[1]
-        while pos + 9 <= foot[0]:
-            op, length = struct.unpack_from("<BQ", data, pos)
-            if pos + 9 + length > foot[0]:
-                break
-            if op in (_OP_SCHEMA, _OP_CHANNEL):
-                try:
-                    _record(out, op, data, pos + 9, pos + 9 + length)
-                except (ValueError, struct.error, UnicodeDecodeError):
-                    pass
-            pos += 9 + length
-    end = len(data)
-    pos = len(MAGIC) if data[: len(MAGIC)] == MAGIC else len(data)
-    while pos + 9 <= end:
-        op, length = struct.unpack_from("<BQ", data, pos)
-        if pos + 9 + length > end or op == 0 or op > 0x0F:
-            later = [c.offset for c in index if c.offset > pos]
-            if not later:
-                out.tail_at = pos
-                break
-            for c in index:  # the chunks the unreadable stretch held
-                if c.end > pos and c.offset < min(later):
-                    out.damaged.append(Damage(path, "its record does not parse", c.offset, c.start_ns, c.end_ns, True))
-            pos = min(later)  # resynchronise at the next chunk the summary knows
-            continue
-        body, stop = pos + 9, pos + 9 + length
-        if op == _OP_CHUNK:
-            ix = next((c for c in index if c.offset == pos), None)
-            try:
-                ref = chunk_ref_at(data, pos, end)
-                raw = chunk_records(data, ref)
-                q = 0
-                while q < len(raw):
-                    rop, rlen = struct.unpack_from("<BQ", raw, q)
-                    _record(out, rop, raw, q + 9, q + 9 + rlen)
-                    q += 9 + rlen
-            except Exception as exc:  # anything wrong with it: the whole chunk is left out
-                start = ix.start_ns if ix else None
-                stop_ns = ix.end_ns if ix else None
-                if ix is None:
-                    try:
-                        start, stop_ns = struct.unpack_from("<QQ", data, body)
-                    except struct.error:
-                        pass
-                what = str(exc) if isinstance(exc, ValueError) else f"does not read ({type(exc).__name__})"
-                out.damaged.append(Damage(path, what, pos, start, stop_ns, True))
-        elif op in (_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE):
-            try:
-                _record(out, op, data, body, stop)
-            except (ValueError, struct.error, UnicodeDecodeError):
-                out.damaged.append(Damage(path, f"a record at byte {pos} does not parse", pos))
-        elif op == _OP_DATA_END:
-            break
-        pos = stop
-    return out
-
-
 # ---- writing it back --------------------------------------------------------------------------
-def _topics_of(s: _Salvage, counts: dict[int, int]) -> dict[str, TopicInfo]:
+def _topics_of(s: Salvage, counts: dict[int, int]) -> dict[str, TopicInfo]:
     topics: dict[str, TopicInfo] = {}
     for cid, (topic, _, sid, meta) in s.channels.items():
         if not counts.get(cid):
@@ -212,7 +100,7 @@ def _qos(meta: dict[str, str]) -> list[dict[str, Any]]:
     return q if isinstance(q, list) else []
 
 
-def _rewrite(path: Path, s: _Salvage, tmp: Path) -> int:
+def _rewrite(path: Path, s: Salvage, tmp: Path) -> int:
     """Write the salvaged messages as a complete MCAP file at ``tmp``; return the messages kept."""
     from mcap.writer import CompressionType, Writer
 
@@ -325,6 +213,53 @@ def _write_metadata(path: Path, report: RecoverReport, topics: dict[str, TopicIn
         atomic_write(meta, text, True)
 
 
+def _repair(fp: Path, chk: FileCheck, s: Salvage, report: RecoverReport) -> None:
+    """Rewrite one damaged file from what ``s`` salvaged of it (or move it aside if nothing was),
+    the original kept as a backup; the rewritten file must pass the analysis's check."""
+    name = fp.name
+    why = chk.damages[0].what if chk.damages else "damaged"
+    tmp = fp.with_name(fp.name + ".recovering")
+    kept = _rewrite(fp, s, tmp)
+    report.damaged += [d.text() for d in s.damaged]
+    if s.tail_at is not None:
+        report.damaged.append(f"{fp}: the incomplete end from byte {s.tail_at} on (an unfinished chunk)")
+    backup = _backup_name(fp)
+    if kept == 0:
+        tmp.unlink(missing_ok=True)
+        os.replace(fp, backup)
+        report.dropped.append(name)
+        report.changes.append(f"{name}: moved aside as {backup.name}: nothing intact in it ({why}); "
+                              "its messages are lost")
+    else:
+        again = check_file(tmp)
+        if not again.ok:  # never expected: say so rather than replace a file with a bad one
+            tmp.unlink()
+            raise BagError(f"{fp}: cannot repair: the rewritten file does not check ({again.damages[0].what})")
+        os.replace(fp, backup)
+        os.replace(tmp, fp)
+        report.salvaged[name] = kept
+        report.changes.append(f"{name}: rewritten from its intact chunks, {kept} messages kept ({why}); "
+                              f"the original kept as {backup.name}")
+    report.backups.append(backup.name)
+
+
+def _on_disk(path: Path, names: list[str]) -> tuple[dict[str, TopicInfo], list[FileInfo]]:
+    """The topics and files of the bag's (complete) MCAP files, in file order."""
+    topics: dict[str, TopicInfo] = {}
+    files: list[FileInfo] = []
+    for name in names:
+        ftopics, info = _scan(path / name)
+        files.append(info)
+        for topic, d in ftopics.items():
+            t = topics.get(topic)
+            if t is None:
+                topics[topic] = TopicInfo(topic, d["type"], d["msgdef"], d["hash"], d["qos"], d["count"])
+            else:
+                t.count += d["count"]
+                t.qos = d["qos"] or t.qos  # the latest file knows the most publishers
+    return topics, files
+
+
 def recover(path: str | Path) -> RecoverReport:
     """Make a bag whole: rewrite damaged or truncated MCAP files from their intact chunks, rebuild
     metadata.yaml from the files on disk. Raises BagError, changing nothing, if it cannot."""
@@ -342,58 +277,19 @@ def recover(path: str | Path) -> RecoverReport:
     for stale in path.glob("*.recovering"):
         stale.unlink()
     report = RecoverReport(path)
-    plan: list[tuple[str, FileCheck, _Salvage | None]] = []
+    plan: list[tuple[str, FileCheck, Salvage | None]] = []
     for name in names:
         fp = path / name
         chk = check_file(fp)
-        plan.append((name, chk, None if chk.ok else _salvage(fp, fp.read_bytes())))
+        plan.append((name, chk, None if chk.ok else salvage(fp, fp.read_bytes())))
     if all(s is not None and not any(m[0] in s.channels for m in s.messages) for _, _, s in plan):
         lines = "; ".join(d.text() for _, c, _ in plan for d in c.damages[:1])
         raise BagError(f"{path}: cannot repair: no file has an intact chunk ({lines}); expected at least one "
                        "readable chunk")
     for name, chk, s in plan:
-        if s is None:
-            continue
-        why = chk.damages[0].what if chk.damages else "damaged"
-        fp = path / name
-        tmp = fp.with_name(fp.name + ".recovering")
-        kept = _rewrite(fp, s, tmp)
-        report.damaged += [d.text() for d in s.damaged]
-        if s.tail_at is not None:
-            report.damaged.append(f"{fp}: the incomplete end from byte {s.tail_at} on (an unfinished chunk)")
-        backup = _backup_name(fp)
-        if kept == 0:
-            tmp.unlink(missing_ok=True)
-            os.replace(fp, backup)
-            report.dropped.append(name)
-            report.changes.append(f"{name}: moved aside as {backup.name}: nothing intact in it ({why}); "
-                                  "its messages are lost")
-        else:
-            again = check_file(tmp)
-            if not again.ok:  # never expected: say so rather than replace a file with a bad one
-                tmp.unlink()
-                raise BagError(f"{fp}: cannot repair: the rewritten file does not check ({again.damages[0].what})")
-            os.replace(fp, backup)
-            os.replace(tmp, fp)
-            report.salvaged[name] = kept
-            report.changes.append(f"{name}: rewritten from its intact chunks, {kept} messages kept ({why}); "
-                                  f"the original kept as {backup.name}")
-        report.backups.append(backup.name)
-    topics: dict[str, TopicInfo] = {}
-    files: list[FileInfo] = []
-    for name in names:
-        fp = path / name
-        if name in report.dropped:
-            continue
-        ftopics, info = _scan(fp)
-        files.append(info)
-        for topic, d in ftopics.items():
-            t = topics.get(topic)
-            if t is None:
-                topics[topic] = TopicInfo(topic, d["type"], d["msgdef"], d["hash"], d["qos"], d["count"])
-            else:
-                t.count += d["count"]
-                t.qos = d["qos"] or t.qos  # the latest file knows the most publishers
+        if s is not None:
+            _repair(path / name, chk, s, report)
+    topics, files = _on_disk(path, [n for n in names if n not in report.dropped])
     _write_metadata(path, report, topics, files, names)
     report.files = [f.path for f in files]
     report.message_count = sum(f.count for f in files)
