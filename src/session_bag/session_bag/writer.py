@@ -130,11 +130,13 @@ class BagWriter:
                     f"{self.path}: topic {topic} is {self._topics[topic].msgtype}, cannot record it as {msgtype}"
                 )
             return
+        from rosbags.typesys import TypesysError
+
         store = typestore()
         try:
             msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
             rihs01 = store.hash_rihs01(msgtype)
-        except Exception:  # a type the typestore does not know: record bytes without a definition
+        except (TypesysError, KeyError):  # a type the typestore does not know: record bytes without a definition
             msgdef, rihs01 = "", ""
         if qos is None:
             qos = [latched_qos() if latched else volatile_qos()]
