@@ -22,11 +22,10 @@ import json
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-__all__ = ["MATCH_TOPIC", "PROGRESS_TOPIC", "READY_FRESH_S", "FollowerGate", "MatchLedger", "MatchReporter",
-           "ProgressReporter"]
+from .contract import MATCH_TOPIC, PROGRESS_TOPIC
 
-PROGRESS_TOPIC = "/lockstep/progress"
-MATCH_TOPIC = "/lockstep/matched"
+__all__ = ["READY_FRESH_S", "FollowerGate", "MatchLedger", "MatchReporter", "ProgressReporter"]
+
 #: a follower's "ready" counts for this long (wall seconds; it repeats it every 0.2 s)
 READY_FRESH_S = 1.0
 
@@ -37,11 +36,11 @@ class ProgressReporter:
     def __init__(self, node: Any, every: int = 20) -> None:
         from std_msgs.msg import Header
 
-        from .messages import EVENT_QOS, node_topic
+        from .messages import node_topic, topic_qos
 
         self._Header = Header
         self.name = node.get_name()
-        self.pub = node.create_publisher(Header, node_topic(PROGRESS_TOPIC), EVENT_QOS)
+        self.pub = node.create_publisher(Header, node_topic(PROGRESS_TOPIC), topic_qos(PROGRESS_TOPIC))
         self.every = max(1, int(every))
         self.count = 0
         self.last: Any = None  # newest stamp handled and not yet reported
@@ -88,14 +87,15 @@ class MatchReporter:
         from rclpy.clock import Clock, ClockType
         from std_msgs.msg import Header, String
 
-        from .messages import EVENT_QOS, node_topic
+        from .messages import node_topic, topic_qos
 
         self._node, self._String = node, String
         self.name = node.get_fully_qualified_name()
-        self.pub = node.create_publisher(String, node_topic(MATCH_TOPIC), EVENT_QOS)
+        self.pub = node.create_publisher(String, node_topic(MATCH_TOPIC), topic_qos(MATCH_TOPIC))
         self._timer = node.create_timer(period_s, self.report, clock=Clock(clock_type=ClockType.STEADY_TIME))
         # a follower's first progress after sample 0 says the session runs: stop reporting
-        self._sub = node.create_subscription(Header, node_topic(PROGRESS_TOPIC), self._on_progress, EVENT_QOS)
+        self._sub = node.create_subscription(Header, node_topic(PROGRESS_TOPIC), self._on_progress,
+                                             topic_qos(PROGRESS_TOPIC))
 
     def matched(self) -> dict[str, list[str]]:
         """Each publisher's topic -> the subscriptions matched to it (``/ns/node``)."""

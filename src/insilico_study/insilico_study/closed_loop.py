@@ -38,7 +38,13 @@ from pi2aan_controller.learning_loop import LearningLoop
 from training_session.protocol import PROFILES, ProfileConfig, SessionConfig, load_profile
 from training_session.timeline import SessionTimeline
 
-__all__ = ["ClosedLoopConfig", "ClosedLoop", "LearningEvent", "load_closed_loop_config", "to_stamp_s"]
+__all__ = ["ClosedLoopConfig", "ClosedLoop", "LearningEvent", "load_closed_loop_config", "subject_seed", "to_stamp_s"]
+
+
+def subject_seed(population_seed: int, subject_index: int) -> int:
+    """The closed loop's seed of subject ``subject_index`` of a population: the one rule of the
+    study, the phase floor and the decomposition, so that each measures the study's subjects."""
+    return population_seed * 1000 + subject_index
 
 def to_stamp_s(t: float) -> float:
     """An event time as it reads back from its builtin_interfaces/Time stamp (integer ns)."""
@@ -166,9 +172,6 @@ class ClosedLoop:
         """The stamp of sample k exactly as orthosis_sim_node writes it (lock-step, t_0 = 0)."""
         return sample_stamp_ns(k, self.cfg.sim.sample_rate_hz)
 
-    def walking_at(self, t: float) -> bool:
-        return self.timeline.walking_at(t)
-
     def run(self, until: float | None = None) -> ClosedLoop:
         """The protocol to the end of the plan (or to ``until``), stepped as the lock-step sim node
         steps it: each sample's command is applied as soon as it is computed."""
@@ -180,12 +183,8 @@ class ClosedLoop:
             out = stepper.advance(cmd.tau_nm, reference=cmd.presented_reference)
         return self
 
-    def step(self, s: SensorSample, k: int) -> float:
-        """Everything the graph does between sample k arriving and its torque command leaving."""
-        t = self.stamp_ns(k) * 1e-9
-        return self._step(s, k, t, self.timeline.bout_at(t)).tau_nm
-
     def _step(self, s: SensorSample, k: int, t: float, bout) -> TorqueSample:
+        """Everything the graph does between sample k arriving and its torque command leaving."""
         assist = bool(bout is not None and bout.assist)
         timeline = self.timeline
         collect = not timeline.target_done  # the baseline window lies before the target is made

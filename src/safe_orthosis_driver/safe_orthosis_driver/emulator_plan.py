@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import threading
 
+from gait_common.contract import PLAN_TOPIC
+
 __all__ = ["PlanFollower"]
 
 
@@ -22,15 +24,17 @@ class PlanFollower:
         from rclpy.signals import SignalHandlerOptions
         from std_msgs.msg import String
 
-        from gait_common.messages import LATCHED_QOS, node_topic
+        from gait_common.messages import node_topic, topic_qos
+        from gait_common.node_runtime import SHUTDOWN_ERRORS
 
         self._rclpy = rclpy
+        self._shutdown_errors = SHUTDOWN_ERRORS
         self.context = rclpy.Context()
         rclpy.init(args=args, context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("board_emulator", context=self.context)
         self.plan = None
         self.bad_plans = 0
-        self.node.create_subscription(String, node_topic("/session/plan"), self._on_plan, LATCHED_QOS)
+        self.node.create_subscription(String, node_topic(PLAN_TOPIC), self._on_plan, topic_qos(PLAN_TOPIC))
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.thread = threading.Thread(target=self._spin, name="board_emulator-plan", daemon=True)
@@ -40,7 +44,7 @@ class PlanFollower:
         try:
             while self.context.ok():
                 self.executor.spin_once(timeout_sec=0.1)
-        except Exception:  # context shut down under us
+        except self._shutdown_errors:  # context shut down under us
             pass
 
     def _on_plan(self, msg) -> None:
@@ -66,6 +70,6 @@ class PlanFollower:
     def close(self) -> None:
         try:
             self._rclpy.try_shutdown(context=self.context)
-        except Exception:
+        except self._shutdown_errors:  # shut down already
             pass
         self.thread.join(timeout=2.0)

@@ -10,7 +10,6 @@ complete chunk of the open file.
 
 from __future__ import annotations
 
-import importlib
 import struct
 import sys
 import time
@@ -24,16 +23,24 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from gait_common.config import ConfigError
-from gait_common.lockstep import MATCH_TOPIC, MatchLedger, ProgressReporter
-from gait_common.messages import EVENT_QOS, GLOBAL_TOPICS, node_topic
-from gait_common.node_runtime import declare_config, diagnostic_status, publish_diagnostics, run_node
+from gait_common.contract import (
+    CLOCK_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    JOINT_STATES_TOPIC,
+    MATCH_TOPIC,
+    PHASE_TOPIC,
+    PLAN_TOPIC,
+    TORQUE_COMMAND_TOPIC,
+)
+from gait_common.lockstep import MatchLedger, ProgressReporter
+from gait_common.messages import GLOBAL_TOPICS, message_class, node_topic, topic_qos
+from gait_common.node_runtime import SHUTDOWN_ERRORS, declare_config, diagnostic_status, publish_diagnostics, run_node
 from gait_common.params import NodeParams
 
 from .layout import BagError, latched_qos, qos_from_graph, volatile_qos
 from .recorder import (
     BOUT_TOPIC,
     NOT_BOUTS,
-    PLAN_TOPIC,
     RecorderConfig,
     TopicSpec,
     bag_path,
@@ -64,14 +71,9 @@ parameters (section session_recorder:):
 #: per-sample topics of the control path: the recorder says ready (gait_common.lockstep) once
 #: each has a publisher and every publisher of them (and of /clock) has said it matched the
 #: recorder, so that a lock-step session does not start without them or lose their first samples
-CONTROL_PATH_TOPICS = ("/orthosis/joint_states", "/gait/phase", "/orthosis/torque_command")
+CONTROL_PATH_TOPICS = (JOINT_STATES_TOPIC, PHASE_TOPIC, TORQUE_COMMAND_TOPIC)
 READY_TIMEOUT_S = 10.0  # then ready anyway, naming what is missing: a topic without a publisher,
 #                         a publisher that never says what it matched (not a node of this project)
-
-
-def _msg_class(msgtype: str) -> Any:
-    pkg, _, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def _cdr_string(data: bytes) -> str | None:
@@ -105,7 +107,7 @@ class SessionRecorder(Node):
         self._progress = ProgressReporter(self)  # lock-step flow control (gait_common.lockstep)
         self._matches = MatchLedger()
         self._match_sub = self.create_subscription(String, node_topic(MATCH_TOPIC),
-                                                   lambda m: self._matches.on_report(m.data), EVENT_QOS)
+                                                   lambda m: self._matches.on_report(m.data), topic_qos(MATCH_TOPIC))
         self._first_seen: dict[tuple[str, str], float] = {}
         self._waived: set[tuple[str, str]] = set()
         # wall clock: sim time stands still before the start and once the plant holds at the end
@@ -123,7 +125,7 @@ class SessionRecorder(Node):
             else:
                 self._pending.append(spec)
         self._chunks_seen = -1
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC))
         self.create_timer(self.cfg.chunk_seconds, self._wall_flush, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_timer(1.0, self._diagnostics)
         # wall clock: with use_sim_time a ROS-time timer would not fire before the first /clock, and
@@ -148,7 +150,7 @@ class SessionRecorder(Node):
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
         )
         try:
-            cls = _msg_class(spec.msgtype)
+            cls = message_class(spec.msgtype)
         except (ImportError, AttributeError, ValueError):
             self.get_logger().error(f"topic {spec.topic}: message type {spec.msgtype!r} is not installed; not recorded")
             return
@@ -171,8 +173,8 @@ class SessionRecorder(Node):
         missing = [(t, "") for t in CONTROL_PATH_TOPICS if t in self._subs and not self._publisher_nodes(t)]
         missing += [(s.topic, "") for s in self._pending if self._publisher_nodes(s.topic)]  # /clock, soon subscribed
         watched = {self.resolve_topic_name(node_topic(t)): self._publisher_nodes(t) for t, sub in self._subs.items()
-                   if (t not in GLOBAL_TOPICS or t == "/clock") and not self._latched(t)}
-        required = {self.resolve_topic_name(node_topic(t)) for t in (*CONTROL_PATH_TOPICS, "/clock")}
+                   if (t not in GLOBAL_TOPICS or t == CLOCK_TOPIC) and not self._latched(t)}
+        required = {self.resolve_topic_name(node_topic(t)) for t in (*CONTROL_PATH_TOPICS, CLOCK_TOPIC)}
         missing += [(t, p) for p, t in self._matches.unconfirmed(self.get_fully_qualified_name(), watched, required)]
         still = []
         for key in missing:
@@ -205,7 +207,7 @@ class SessionRecorder(Node):
         channel to metadata.yaml's topic by its QoS, so it must never change within a bag."""
         try:
             pubs = self.get_publishers_info_by_topic(topic)
-        except Exception:  # the graph is not available (shutting down)
+        except SHUTDOWN_ERRORS:  # the graph is not available (shutting down)
             pubs = []
         if pubs and len(pubs) > self._offered.get(topic, 0):
             self.writer.set_qos(topic, [qos_from_graph(p.qos_profile) for p in pubs])
@@ -223,7 +225,7 @@ class SessionRecorder(Node):
         try:
             self.writer.write(topic, msgtype, self.get_clock().now().nanoseconds, data)
             self.counts[topic] += 1
-            if topic == "/orthosis/joint_states" and len(data) >= 12:
+            if topic == JOINT_STATES_TOPIC and len(data) >= 12:
                 # lock-step flow control: the stamp is the first field after the CDR header
                 sec, nanosec = struct.unpack_from("<iI", data, 4)
                 self._progress.processed(Time(sec=sec, nanosec=nanosec))
