@@ -289,45 +289,63 @@ def check_session(nodes: Sequence[tuple[NodeParams, Sequence[str]]],
             if path not in files:
                 files[path] = read_params_file(path)
             readers.setdefault(path, []).append(schema)
-    # A section of a file that no node reading it is named after is ignored by every node: a typo.
     for path, pf in files.items():
-        known = {s.node for s in readers[path]} | set(other_nodes)
-        for section in pf.sections:
-            if node_of(section) and node_of(section) not in known:
-                raise ConfigError(f"{path}: section '{section}' is no node of this session; "
-                                  f"{did_you_mean(node_of(section), known)}")
-        accepted = set().union(*(s.names() for s in readers[path]))
-        for key in pf.wildcard():
-            if key not in accepted:
-                raise ConfigError(f"{path} ({WILDCARD}): unknown parameter '{key}' (no node reading this file "
-                                  f"declares it); {did_you_mean(key, accepted)}")
+        _check_sections(path, pf, readers[path], other_nodes)
     merged: dict[str, dict[str, Any]] = {}
     origin: dict[tuple[str, str], str] = {}  # (node, key) → the file that set it
     for schema, paths in nodes:
-        values: dict[str, Any] = {}
-        names = schema.names()
-        for path in paths:
-            pf = files[path]
-            for key in pf.own(schema.node):
-                if key not in names:
-                    raise ConfigError(f"{path} ({schema.node}): unknown parameter '{key}'; "
-                                      f"{did_you_mean(key, names)}")
-            values.update({k: v for k, v in pf.wildcard().items() if k in names})
-            values.update(pf.own(schema.node))
-            origin.update({(schema.node, k): path for k in pf.for_node(schema.node) if k in names})
-            for key in schema.file_keys:
-                named = pf.for_node(schema.node).get(key)
-                if isinstance(named, str) and named:
-                    target = Path(named) if Path(named).is_absolute() else Path(path).resolve().parent / named
-                    try:
-                        read_params_file(target)
-                    except ConfigError as exc:
-                        raise ConfigError(f"{path} ({schema.node}): parameter '{key}': {exc}") from None
-        if not any(schema.node in files[p].nodes() for p in paths):
-            raise ConfigError(f"{', '.join(paths)}: no section for node '{schema.node}'; expected "
-                              f"'{schema.node}: {{ros__parameters: ...}}'")
-        schema.check(values, f"{paths[0]} ({schema.node})")
-        merged[schema.node] = values
+        merged[schema.node] = _merge_node(schema, paths, files, origin)
+    _check_at_most(nodes, merged, origin, at_most)
+    return merged
+
+
+def _check_sections(path: str, pf: ParamsFile, readers: list[NodeParams], other_nodes: Iterable[str]) -> None:
+    """A section of a file that no node reading it is named after is ignored by every node: a typo;
+    so is a ``/**`` key that no reader declares."""
+    known = {s.node for s in readers} | set(other_nodes)
+    for section in pf.sections:
+        if node_of(section) and node_of(section) not in known:
+            raise ConfigError(f"{path}: section '{section}' is no node of this session; "
+                              f"{did_you_mean(node_of(section), known)}")
+    accepted = set().union(*(s.names() for s in readers))
+    for key in pf.wildcard():
+        if key not in accepted:
+            raise ConfigError(f"{path} ({WILDCARD}): unknown parameter '{key}' (no node reading this file "
+                              f"declares it); {did_you_mean(key, accepted)}")
+
+
+def _merge_node(schema: NodeParams, paths: Sequence[str], files: dict[str, ParamsFile],
+                origin: dict[tuple[str, str], str]) -> dict[str, Any]:
+    """One node's values from its files in order (later files win), each key and named file checked."""
+    values: dict[str, Any] = {}
+    names = schema.names()
+    for path in paths:
+        pf = files[path]
+        for key in pf.own(schema.node):
+            if key not in names:
+                raise ConfigError(f"{path} ({schema.node}): unknown parameter '{key}'; "
+                                  f"{did_you_mean(key, names)}")
+        values.update({k: v for k, v in pf.wildcard().items() if k in names})
+        values.update(pf.own(schema.node))
+        origin.update({(schema.node, k): path for k in pf.for_node(schema.node) if k in names})
+        for key in schema.file_keys:
+            named = pf.for_node(schema.node).get(key)
+            if isinstance(named, str) and named:
+                target = Path(named) if Path(named).is_absolute() else Path(path).resolve().parent / named
+                try:
+                    read_params_file(target)
+                except ConfigError as exc:
+                    raise ConfigError(f"{path} ({schema.node}): parameter '{key}': {exc}") from None
+    if not any(schema.node in files[p].nodes() for p in paths):
+        raise ConfigError(f"{', '.join(paths)}: no section for node '{schema.node}'; expected "
+                          f"'{schema.node}: {{ros__parameters: ...}}'")
+    schema.check(values, f"{paths[0]} ({schema.node})")
+    return values
+
+
+def _check_at_most(nodes: Sequence[tuple[NodeParams, Sequence[str]]], merged: dict[str, dict[str, Any]],
+                   origin: dict[tuple[str, str], str], at_most: Sequence[tuple[str, str]]) -> None:
+    """Each ("node.key", "node.key") pair of nodes in the session: the first not above the second."""
     for lhs, rhs in at_most:
         a_node, _, a_key = lhs.partition(".")
         b_node, _, b_key = rhs.partition(".")
@@ -340,7 +358,6 @@ def check_session(nodes: Sequence[tuple[NodeParams, Sequence[str]]],
             b_at = origin.get((b_node, b_key), "default")
             raise ConfigError(f"{a_at} ({a_node}): {a_key} = {a} is above {b_node}'s {b_key} = {b} ({b_at}); "
                               f"expected {a_key} <= {b} (the plant cannot apply more)")
-    return merged
 
 
 def _value_or_default(nodes: Sequence[tuple[NodeParams, Sequence[str]]], merged: Mapping[str, Mapping[str, Any]],

@@ -103,36 +103,14 @@ class MotorLearner:
         known to the world (error None) nothing is taught; retention still applies.
         """
         s = self.subject
-        # per-bin sums of (1, τ, θ, θ_int, e, taught) in one product with the stride's one-hot bin matrix
-        w = np.empty((6, bin_idx.size))
-        w[0] = 1.0
-        w[1] = torque_nm
-        w[2] = angle_deg
-        w[3] = intended_deg
-        if error_deg is None:
-            w[4] = 0.0
-            w[5] = 0.0
-        else:
-            taught = np.isfinite(error_deg)
-            w[4] = np.where(taught, error_deg, 0.0)
-            w[5] = taught
-        sums = w @ self._onehot[bin_idx]
+        sums = self._bin_sums(bin_idx, error_deg, torque_nm, angle_deg, intended_deg)
         cnt = sums[0]
         seen = cnt > 0
         inv = 1.0 / np.maximum(cnt, 1.0)
         tau_mean = sums[1] * inv
         th = np.where(seen, sums[2] * inv, np.nan)
         ti = np.where(seen, sums[3] * inv, np.nan)
-        # authority: closed-loop response of the ankle to the person's own stride-to-stride change
-        lam = math.exp(-1.0 / s.field_memory_strides)
-        if self._prev is not None:
-            dx = ti - self._prev[1]
-            dy = th - self._prev[0]
-            ok = np.isfinite(dx) & np.isfinite(dy)
-            self._m *= np.where(ok, lam, 1.0)
-            self._m[0] += np.where(ok, dx * dx, 0.0)
-            self._m[1] += np.where(ok, dx * dy, 0.0)
-        self._prev = (th, ti)
+        self._track_response(th, ti)
         alpha = self.authority()
         # knowledge of the target: grows toward α while the torque is perceptible, decays with T_κ
         perceptible = 1.0 - np.exp(-((tau_mean / s.torque_perception_nm) ** 2))
@@ -151,6 +129,36 @@ class MotorLearner:
         keep = 1.0 - s.slack_rate * perceptible
         self.x_fast = (s.a_fast * keep) * self.x_fast + s.b_fast * u
         self.x_slow = (s.a_slow * keep) * self.x_slow + s.b_slow * u
+
+    def _bin_sums(self, bin_idx: np.ndarray, error_deg: np.ndarray | None, torque_nm: np.ndarray,
+                  angle_deg: np.ndarray, intended_deg: np.ndarray) -> np.ndarray:
+        """Per-bin sums of (1, τ, θ, θ_int, e, taught) in one product with the stride's one-hot bin matrix."""
+        w = np.empty((6, bin_idx.size))
+        w[0] = 1.0
+        w[1] = torque_nm
+        w[2] = angle_deg
+        w[3] = intended_deg
+        if error_deg is None:
+            w[4] = 0.0
+            w[5] = 0.0
+        else:
+            taught = np.isfinite(error_deg)
+            w[4] = np.where(taught, error_deg, 0.0)
+            w[5] = taught
+        return w @ self._onehot[bin_idx]
+
+    def _track_response(self, th: np.ndarray, ti: np.ndarray) -> None:
+        """Authority's moments: the closed-loop response of the ankle (bin means θ) to the person's
+        own stride-to-stride change of intent (θ_int), with a memory of field_memory_strides."""
+        lam = math.exp(-1.0 / self.subject.field_memory_strides)
+        if self._prev is not None:
+            dx = ti - self._prev[1]
+            dy = th - self._prev[0]
+            ok = np.isfinite(dx) & np.isfinite(dy)
+            self._m *= np.where(ok, lam, 1.0)
+            self._m[0] += np.where(ok, dx * dx, 0.0)
+            self._m[1] += np.where(ok, dx * dy, 0.0)
+        self._prev = (th, ti)
 
     def rest(self, seconds: float) -> None:
         """Decay during a break (treadmill off): per second, not per stride."""

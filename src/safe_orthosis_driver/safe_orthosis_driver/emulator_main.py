@@ -59,6 +59,21 @@ def parse_args(argv: list[str]) -> EmulatorConfig:
     (gait_common.params.ros_arguments); before them, the emulator's own ``--name value`` options."""
     own = argv[:argv.index("--ros-args")] if "--ros-args" in argv else list(argv)
     ros_files, ros_values = ros_arguments(argv)
+    files, overrides = _own_options(own)
+    files += ros_files      # in command-line order: the ROS arguments come last, and win
+    overrides.update(ros_values)
+    values = _file_values(files)
+    # ROS-wide parameters a launcher may pass to every process are not the emulator's business
+    overrides.pop("use_sim_time", None)
+    values.update(overrides)
+    for k in ("loss", "duplicate", "reorder", "corrupt", "delay_s", "torque_limit_nm", "sample_rate_hz"):
+        if isinstance(values.get(k), int) and not isinstance(values.get(k), bool) and k in overrides:
+            values[k] = float(values[k])  # a command-line 0 means 0.0
+    return EmulatorConfig.from_mapping(values, source="board_emulator arguments")
+
+
+def _own_options(own: list[str]) -> tuple[list[str], dict[str, Any]]:
+    """The emulator's own ``--name value`` / ``--name=value`` options and ``--params-file F``."""
     files: list[str] = []
     overrides: dict[str, Any] = {}
     names = set(EmulatorConfig.describe())
@@ -88,12 +103,15 @@ def parse_args(argv: list[str]) -> EmulatorConfig:
         if key not in names:
             raise ConfigError(f"unknown option '--{key}'; board_emulator accepts: {', '.join(sorted(names))}")
         overrides[key] = _value(v)
-    files += ros_files      # in command-line order: the ROS arguments come last, and win
-    overrides.update(ros_values)
+    return files, overrides
+
+
+def _file_values(files: list[str]) -> dict[str, Any]:
+    """The emulator's section of each file in order. Like a ROS 2 node: a parameter file without
+    this node's section contributes nothing (./run_session.sh adds a session overlay after
+    config/driver.yaml); but at least one of the files given must have it, so a misspelt section
+    is not silently ignored."""
     values: dict[str, Any] = {}
-    # Like a ROS 2 node: a parameter file without this node's section contributes nothing
-    # (./run_session.sh adds a session overlay after config/driver.yaml); but at least one of
-    # the files given must have it, so a misspelt section is not silently ignored.
     missing: list[str] = []
     for f in files:
         read_params_file(f)  # missing, malformed, wrong shape: one line naming the file
@@ -109,13 +127,7 @@ def parse_args(argv: list[str]) -> EmulatorConfig:
             missing.append(str(exc))
     if files and len(missing) == len(files):
         raise ConfigError(missing[0])
-    # ROS-wide parameters a launcher may pass to every process are not the emulator's business
-    overrides.pop("use_sim_time", None)
-    values.update(overrides)
-    for k in ("loss", "duplicate", "reorder", "corrupt", "delay_s", "torque_limit_nm", "sample_rate_hz"):
-        if isinstance(values.get(k), int) and not isinstance(values.get(k), bool) and k in overrides:
-            values[k] = float(values[k])  # a command-line 0 means 0.0
-    return EmulatorConfig.from_mapping(values, source="board_emulator arguments")
+    return values
 
 
 def main(argv: list[str] | None = None) -> int:
