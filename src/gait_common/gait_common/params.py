@@ -1,9 +1,8 @@
 """ROS 2 parameter files read and checked before any node starts, without rclpy.
 
-rcl reads ``--params-file`` inside ``rclpy.init``: a missing file, malformed YAML or a list
-where a mapping belongs ends in a 16-line ``RCLError`` traceback, and a misspelt key is
-silently ignored (the node runs its default). This module refuses all of them in one line that
-names the file, the node and the key, with a "did you mean" for a misspelt key, in two places:
+rcl reads ``--params-file`` inside ``rclpy.init``: a missing file, malformed YAML or a list where a
+mapping belongs ends in a 16-line ``RCLError`` traceback, and a misspelt key is silently ignored (the
+node runs its default). This module refuses each in one line naming file, node and key, in two places:
 
 - :func:`gait_common.node_runtime.run_node` checks the files of its own command line before
   ``rclpy.init`` and, once the node exists, every key of its own sections against the
@@ -14,8 +13,7 @@ names the file, the node and the key, with a "did you mean" for a misspelt key, 
   included (types, ranges, integers that fit ROS 2's int64), and cross-node limits such as the
   controller's τ_max against the plant's torque limit (``--at-most``).
 
-Keys of the ``/**`` section apply to every node that reads the file; there, a key is unknown
-only if no node reading the file declares it.
+Keys of ``/**`` apply to every node reading the file: unknown only if no node reading it declares them.
 """
 
 from __future__ import annotations
