@@ -11,13 +11,13 @@ import json
 import sys
 from pathlib import Path
 
-from insilico_study.reproduce import FINDINGS, _t_windows, findings
+from insilico_study.reproduce import FINDINGS, findings, training_windows
 from insilico_study.study import ROOT_CONFIG
 
 
 def table(columns: list[tuple[str, dict]], profile: str = "paper") -> str:
     """Markdown: a row per finding, a column per (name, summary)."""
-    windows = _t_windows(ROOT_CONFIG, profile)
+    windows = training_windows(ROOT_CONFIG, profile)
     found = [findings(summary, windows) for _, summary in columns]
     rows = ["| finding (Sec. IV) | " + " | ".join(name for name, _ in columns) + " |",
             "|---|" + "---|" * len(columns)]

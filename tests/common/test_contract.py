@@ -24,9 +24,11 @@ def test_the_profiles_keep_their_meaning():
     assert topic_qos(contract.HEEL_STRIKE_TOPIC).depth == 1000
     latched = topic_qos(contract.PLAN_TOPIC)
     assert latched.durability == DurabilityPolicy.TRANSIENT_LOCAL and latched.depth == 1
-    for name in (contract.DIAGNOSTICS_TOPIC, contract.CLOCK_TOPIC):
+    # /clock ticks once per sample in lock-step: as deep as a per-sample topic (a 10-deep writer
+    # lost the recorder's first 0.5 s of ticks, docs/reliability.md)
+    for name, depth in ((contract.DIAGNOSTICS_TOPIC, 10), (contract.CLOCK_TOPIC, 5000)):
         q = topic_qos(name)
-        assert q.depth == 10 and q.reliability == ReliabilityPolicy.RELIABLE
+        assert q.depth == depth and q.reliability == ReliabilityPolicy.RELIABLE
         assert q.durability == DurabilityPolicy.VOLATILE
 
 

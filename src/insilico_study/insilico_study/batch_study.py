@@ -30,7 +30,8 @@ from .batch_loop import BatchClosedLoop
 from .engine import Engine
 from .progress import StudyProgress
 from .stride_record import StrideRecorder
-from .study import PROGRESS_EVERY_S, StudyIncomplete, StudyRun, SubjectJob, job_config
+from .study import StudyIncomplete, StudyRun, SubjectJob, job_config
+from .subject_bag import PROGRESS_EVERY_S
 
 __all__ = ["BatchJob", "run_batch", "run_batches", "MAX_BATCH", "batch_size_for"]
 
