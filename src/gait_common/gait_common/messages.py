@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import importlib
 import math
-import struct
 from collections import deque
 from collections.abc import Sequence
 from typing import Any, Generic, TypeVar
@@ -47,7 +46,6 @@ __all__ = [
     "message_class",
     "stamp_ns",
     "stamp_s",
-    "cdr_header_stamp_ns",
     "joint_state",
     "joint_values",
     "joints_msg",
@@ -118,18 +116,6 @@ def stamp_ns(stamp: Any) -> int:
 
 def stamp_s(stamp: Any) -> float:
     return stamp_ns(stamp) * 1e-9
-
-
-def cdr_header_stamp_ns(data: bytes | memoryview) -> int | None:
-    """The header stamp (integer ns) of a serialised message whose first field is a std_msgs/Header
-    (JointState, Header itself), read from its CDR bytes without deserialising the message: a node
-    that needs only the stamp of every sample saves a full deserialisation per sample (~20 us in
-    rclpy). None if the bytes are too short to hold a stamp; big- and little-endian CDR alike."""
-    if len(data) < 12:
-        return None
-    order = "<" if data[1] & 1 else ">"  # encapsulation kind: CDR_LE = 0x0001, CDR_BE = 0x0000
-    sec, nsec = struct.unpack_from(order + "iI", data, 4)
-    return sec * 1_000_000_000 + nsec
 
 
 def joint_state(stamp: Any, name: str, position: Sequence[float] = (), velocity: Sequence[float] = (),

@@ -23,7 +23,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Header, String
 
@@ -40,7 +39,6 @@ from gait_common.contract import (
 )
 from gait_common.lockstep import FollowerGate
 from gait_common.messages import (
-    cdr_header_stamp_ns,
     joint_values,
     multiarray_msg,
     node_topic,
@@ -98,9 +96,8 @@ class SessionManagerNode(Node):
         self.pub_state = self.create_publisher(String, node_topic(STATE_TOPIC), topic_qos(STATE_TOPIC))
         self.pub_target = self.create_publisher(Float64MultiArray, node_topic(TARGET_TOPIC), topic_qos(TARGET_TOPIC))
         self.pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, topic_qos(DIAGNOSTICS_TOPIC))
-        # raw: once the target is made the manager needs only each sample's stamp (on_joint_states_raw)
-        self.create_subscription(JointState, node_topic(JOINT_STATES_TOPIC), self.on_joint_states_raw,
-                                 topic_qos(JOINT_STATES_TOPIC), raw=True)
+        self.create_subscription(JointState, node_topic(JOINT_STATES_TOPIC), self.on_joint_states,
+                                 topic_qos(JOINT_STATES_TOPIC))
         self.create_subscription(Header, node_topic(HEEL_STRIKE_TOPIC), self.on_heel_strike,
                                  topic_qos(HEEL_STRIKE_TOPIC))
         # The end of the session waits for the followers (the recorder) to have handled the last
@@ -132,18 +129,6 @@ class SessionManagerNode(Node):
     def on_heel_strike(self, msg: Header) -> None:
         self.timeline.add_heel_strike(stamp_s(msg.stamp))
         self.progress.on_heel_strike(stamp_s(msg.stamp))
-
-    def on_joint_states_raw(self, data: bytes) -> None:
-        """A sample as bytes. While the baseline is collected it is deserialised and collected
-        (on_joint_states); after that only its stamp is read, for the end of the session's wait for
-        the followers. Deserialising every sample of a lock-step session made the manager the
-        busiest node of the graph, for a node that sequences bouts (issue 29; bench/bench_session_cpu.py)."""
-        if self.timeline.collecting:
-            self.on_joint_states(deserialize_message(data, JointState))
-            return
-        ns = cdr_header_stamp_ns(data)
-        if ns is not None:
-            self.last_sample_ns = max(self.last_sample_ns, ns)
 
     def on_joint_states(self, msg: JointState) -> None:
         try:
