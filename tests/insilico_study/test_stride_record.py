@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from insilico_study.batch_loop import BatchClosedLoop
 from insilico_study.stride_record import StrideRecorder
@@ -78,10 +77,3 @@ def test_study_in_batches_with_stride_records_gives_the_study_summary(tmp_path):
     full = json.loads((tmp_path / "full" / "summary.json").read_text())
     assert _without_paths(on_disk) == _without_paths(full)
 
-
-def test_record_strides_refuses_resume(tmp_path, capsys):
-    from insilico_study.study import main
-
-    with pytest.raises(SystemExit) as exc:
-        main(["--record", "strides", "--resume", "--out", str(tmp_path / "s")])
-    assert exc.value.code == 2 and "--record strides" in capsys.readouterr().err

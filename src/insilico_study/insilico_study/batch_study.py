@@ -1,15 +1,22 @@
-"""A study whose workers run batches of subjects, recorded as stride records (``--record strides``).
+"""Studies whose workers run batches of subjects, recorded as stride records (``--record strides``).
 
-The subjects of a study are split into batches (``--batch-size``, by default the subjects shared
-evenly over the workers, at most :data:`MAX_BATCH`); each batch is one task of the engine (local
-processes or Dask workers alike, insilico_study.engine), which runs it in a
-:class:`~insilico_study.batch_loop.BatchClosedLoop` with a
-:class:`~insilico_study.stride_record.StrideRecorder` and leaves ``<out>/strides/subject_NN.npz``
-per subject (written aside and renamed into place). The analysis of those records is the analysis
-of the bags the subjects would have written (session_analysis.stride_record), and summary.json and
-timing.json are written by the study's own finish_study. A failing batch names its subjects and
-makes the study incomplete, as a failing subject does. Not here: ``--resume`` (refused with
-``--record strides``), and bags from batches (``--record full`` runs the per-subject loop).
+The subjects of a study are split into batches (``--batch-size``, by default the subjects to run
+shared evenly over the workers, at most what a worker's memory holds and :data:`MAX_BATCH`); a
+batch holds subjects of one study only (one learner, configuration and protocol; each subject its
+own seeds), and each batch is one task of the engine (local processes or Dask workers alike,
+insilico_study.engine), which runs it in a :class:`~insilico_study.batch_loop.BatchClosedLoop`
+with a :class:`~insilico_study.stride_record.StrideRecorder`. pi2aan-study, pi2aan-compare,
+pi2aan-reproduce and pi2aan-sweep all go through :func:`run_batches` (several studies at once for
+a sweep, so the workers stay busy across its points).
+
+Per subject a task leaves ``<out>/strides/<subject>.npz`` and then its result file
+``<out>/subjects/<subject>.json`` (each written aside and renamed into place, so a subject is
+complete or absent; the result checks the record's SHA-256, insilico_study.subject_result), and
+``--resume`` keeps the complete subjects and batches only the missing ones. The analysis of a
+record is the analysis of the bag the subject would have written (session_analysis.stride_record),
+made from the record as written, as a resumed study makes it; summary.json and timing.json are
+the study's own (finish_study). A failing batch names its subjects and makes the study incomplete,
+as a failing subject does. Not here: bags from batches (``--record full`` runs the per-subject loop).
 """
 
 from __future__ import annotations
@@ -27,16 +34,23 @@ from typing import Any
 import numpy as np
 
 from .batch_loop import BatchClosedLoop
+from .closed_loop import subject_seed
 from .engine import Engine
 from .progress import StudyProgress
 from .stride_record import StrideRecorder
 from .study import StudyIncomplete, StudyRun, SubjectJob, job_config
 from .subject_bag import PROGRESS_EVERY_S
+from .subject_result import record_path, result_path, strides_record
 
-__all__ = ["BatchJob", "run_batch", "run_batches", "MAX_BATCH", "batch_size_for"]
+__all__ = ["BatchJob", "run_batch", "run_batches", "run_study_strides", "MAX_BATCH", "SUBJECT_BYTES",
+           "batch_size_for", "record_path"]
 
-#: subjects per batch at most: about 1.5 MiB each (bench/bench_batch.py), and most of the speed-up
+#: subjects per batch at most: most of the speed-up is reached well below it (bench/bench_batch.py)
 MAX_BATCH = 250
+#: what a subject of a batch holds at most (bench/bench_batch.py: about 1.5 MiB), and the share of
+#: a worker's memory that its batch may take
+SUBJECT_BYTES = 2 * 1024 * 1024
+MEMORY_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -46,24 +60,15 @@ class BatchJob:
     jobs: tuple[SubjectJob, ...]
 
 
-def record_path(job: SubjectJob) -> Path:
-    """``<out>/strides/<subject>.npz``."""
-    return Path(job.bag).parent.parent / "strides" / f"{job.name}.npz"
-
-
 def run_batch(batch: BatchJob, report: Callable[[float], None] | None = None) -> dict[str, dict[str, Any]]:
-    """The task: the batch through the protocol, each subject's stride record written, each
-    subject's stats as record_subject returns them (the result analysed from the record)."""
-    from session_analysis.stride_record import analyse_record
-
+    """The task: the batch through the protocol, each subject's stride record and result written,
+    each subject's stats as record_subject returns them (the result analysed from the record)."""
     jobs = batch.jobs
-    cfgs = [job_config(j) for j in jobs]
-    loop = BatchClosedLoop(cfgs, [j.seed * 1000 + j.subject_index for j in jobs])
+    loop = BatchClosedLoop([job_config(j) for j in jobs], [subject_seed(j.seed, j.subject_index) for j in jobs])
     rec = StrideRecorder(loop)
     n = len(jobs)
     n_T, tau_T, g2_T = np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n)
-    every = PROGRESS_EVERY_S
-    next_report = [every]
+    next_report = [PROGRESS_EVERY_S]
 
     def on_sample(k, t, s, ps, cmd, bout) -> None:
         nonlocal n_T, tau_T, g2_T
@@ -73,7 +78,7 @@ def run_batch(batch: BatchJob, report: Callable[[float], None] | None = None) ->
             tau_T += np.abs(cmd.tau_nm)
             g2_T += cmd.g * cmd.g
         if report is not None and t >= next_report[0]:
-            next_report[0] += every
+            next_report[0] += PROGRESS_EVERY_S
             report(t)
 
     loop.on_sample = on_sample
@@ -84,76 +89,108 @@ def run_batch(batch: BatchJob, report: Callable[[float], None] | None = None) ->
     names = [Path("strides") / f"{j.name}.npz" for j in jobs]
     out: dict[str, dict[str, Any]] = {}
     for j, (job, record) in enumerate(zip(jobs, rec.records(names))):
-        final = record_path(job)
-        final.parent.mkdir(parents=True, exist_ok=True)
-        part = record.save(final.with_name(f".{job.name}.partial-{os.getpid()}"))
-        os.replace(part, final)
-        result = dataclasses.replace(analyse_record(record), path=names[j])
         m = max(int(n_T[j]), 1)
-        out[job.name] = {"result": result, "run_wall_s": (t_run - t0) / n, "analysis_wall_s": 0.0,
-                         "bag": str(names[j]), "subject": job.subject_index, "sim_seconds": sim_s,
-                         "mean_abs_tau_T_nm": float(tau_T[j]) / m, "mean_g2_T": float(g2_T[j]) / m}
+        stats = {"run_wall_s": (t_run - t0) / n, "analysis_wall_s": 0.0, "bag": str(names[j]),
+                 "subject": job.subject_index, "sim_seconds": sim_s,
+                 "mean_abs_tau_T_nm": float(tau_T[j]) / m, "mean_g2_T": float(g2_T[j]) / m}
+        out[job.name] = write_record(job, record, stats)
     if report is not None:
         report(sim_s)
     return out
 
 
-def batch_size_for(subjects: int, workers: int, size: int | None = None) -> int:
-    """The batch size: ``size`` if given, else the subjects shared evenly over the workers, at most MAX_BATCH."""
+def write_record(job: SubjectJob, record: Any, stats: dict[str, Any]) -> dict[str, Any]:
+    """The subject's stride record, then its result file, each written aside and renamed into place
+    (a subject is complete, both there, or absent). The result is analysed from the record as
+    written, as ``--resume`` analyses it: the same bits either way. Returns the stats with it."""
+    from session_analysis.stride_record import StrideRecord, analyse_record
+
+    final, res = record_path(job), result_path(job)
+    tag = f"{os.getpid()}-{os.urandom(4).hex()}"
+    final.parent.mkdir(parents=True, exist_ok=True)
+    os.replace(record.save(final.with_name(f".{job.name}.partial-{tag}.npz")), final)
+    t0 = time.perf_counter()
+    result = dataclasses.replace(analyse_record(StrideRecord.load(final)), path=Path(stats["bag"]))
+    stats = {**stats, "analysis_wall_s": time.perf_counter() - t0}
+    res.parent.mkdir(parents=True, exist_ok=True)
+    part = res.with_name(f".{res.name}.partial-{tag}")
+    part.write_text(strides_record(job, stats, final))
+    os.replace(part, res)
+    return {"result": result, **stats}
+
+
+def batch_size_for(subjects: int, workers: int, size: int | None = None,
+                   memory_bytes: float | None = None) -> int:
+    """The batch size: ``size`` if given, else the subjects shared evenly over the workers, at most
+    MAX_BATCH and what MEMORY_SHARE of a worker's memory (``memory_bytes``, if known) holds."""
     if size is not None:
         if size < 1:
             raise ValueError(f"--batch-size must be >= 1, not {size}")
         return size
-    return max(1, min(MAX_BATCH, math.ceil(subjects / max(workers, 1))))
+    cap = MAX_BATCH
+    if memory_bytes:
+        cap = max(1, min(cap, int(memory_bytes * MEMORY_SHARE // SUBJECT_BYTES)))
+    return max(1, min(cap, math.ceil(subjects / max(workers, 1))))
 
 
-def run_batches(engine: Engine, st: StudyRun, size: int | None = None, progress: bool = True) -> float:
-    """Run the study's subjects as batches on the engine; fills ``st.stats``; returns the wall seconds.
-    Raises StudyIncomplete naming the subjects of a failed batch."""
-    todo = st.todo
-    b = batch_size_for(len(todo), engine.workers, size)
-    batches = {f"batch_{i // b:04d}": BatchJob(tuple(todo[i:i + b])) for i in range(0, len(todo), b)}
-    bar = StudyProgress(len(st.jobs), st.plan_s, enabled=progress, done=len(st.jobs) - len(todo))
+def make_batches(studies: list[StudyRun], b: int) -> dict[str, tuple[StudyRun, BatchJob]]:
+    """Each study's subjects to run, in batches of at most ``b`` (never across studies), by task key."""
+    batches = {}
+    for i, st in enumerate(studies):
+        todo = st.todo
+        for k in range(0, len(todo), b):
+            key = f"batch_{k // b:04d}" if len(studies) == 1 else f"{i}/batch_{k // b:04d}"
+            batches[key] = (st, BatchJob(tuple(todo[k:k + b])))
+    return batches
+
+
+def run_batches(engine: Engine, studies: StudyRun | list[StudyRun], size: int | None = None,
+                progress: bool = True) -> float:
+    """Run the studies' missing subjects as batches on the engine; fills each ``st.stats``; returns
+    the wall seconds. Raises StudyIncomplete naming the subjects of every failed batch."""
+    studies = [studies] if isinstance(studies, StudyRun) else list(studies)
+    n_todo = sum(len(st.todo) for st in studies)
+    b = batch_size_for(n_todo, engine.workers, size, engine.memory_per_worker)
+    batches = make_batches(studies, b)
+    total = sum(len(st.jobs) for st in studies)
+    bar = StudyProgress(total, max((st.plan_s for st in studies), default=1.0), enabled=progress,
+                        done=total - n_todo)
 
     def on_progress(key: str, sim_s: float) -> None:
-        for j in batches[key].jobs:
+        for j in batches[key][1].jobs:
             bar.report(f"{key}/{j.name}", sim_s)
 
     failures: dict[str, str] = {}
     t0 = time.perf_counter()
     try:
-        for outcome in engine.run(run_batch, list(batches.items()), on_progress):
-            members = batches[outcome.key].jobs
+        for outcome in engine.run(run_batch, [(k, bj) for k, (_, bj) in batches.items()], on_progress):
+            st, members = batches[outcome.key][0], batches[outcome.key][1].jobs
+            names = [j.name if len(studies) == 1 else f"{st.out.name}/{j.name}" for j in members]
             if outcome.ok:
                 st.stats.update(outcome.result)
             else:
-                for j in members:
-                    failures[j.name] = outcome.error or "failed"
-                print(f"pi2aan-study: {outcome.key} ({', '.join(j.name for j in members)}) failed: "
+                failures.update(dict.fromkeys(names, outcome.error or "failed"))
+                print(f"pi2aan-study: {outcome.key} ({', '.join(names)}) failed: "
                       f"{(outcome.error or '').strip()}", file=sys.stderr, flush=True)
             for j in members:
                 bar.finished(f"{outcome.key}/{j.name}", outcome.ok)
     finally:
         bar.close()
+    for st in studies:
+        for stale in (st.out / "strides").glob(".subject_*.partial-*"):
+            stale.unlink(missing_ok=True)  # left by a worker that died; its subjects ran elsewhere
     if failures:
-        raise StudyIncomplete(failures, st.out)
+        raise StudyIncomplete(failures, studies[0].out if len(studies) == 1 else studies[0].out.parent)
     return time.perf_counter() - t0
 
 
 def run_study_strides(learner: str, subjects: int, seed: int, out: str | Path, profile: str = "short",
                       config_dir: str | Path | None = None, overrides: dict[str, dict] | None = None,
                       engine: Engine | None = None, batch_size: int | None = None, figures: bool = True,
-                      progress: bool = True) -> dict[str, Any]:
+                      progress: bool = True, resume: bool = False) -> dict[str, Any]:
     """run_study with ``--record strides``: the subjects in batches, kept as stride records."""
-    from .engine import EngineSpec, make_engine
-    from .study import ROOT_CONFIG, finish_study, prepare_study
+    from .study import ROOT_CONFIG, run_study
 
-    st = prepare_study(learner, subjects, seed, out, profile, config_dir or ROOT_CONFIG, overrides)
-    ran = [j.name for j in st.todo]
-    eng = engine or make_engine(EngineSpec(workers=max(1, min(os.cpu_count() or 1, subjects))))
-    try:
-        wall = run_batches(eng, st, batch_size, progress)
-        return finish_study(st, eng, wall, ran, figures, progress)
-    finally:
-        if engine is None:
-            eng.close()
+    return run_study(learner, subjects, seed, out, profile, config_dir=config_dir or ROOT_CONFIG,
+                     overrides=overrides, figures=figures, progress=progress, engine=engine, resume=resume,
+                     record="strides", batch_size=batch_size)

@@ -3,7 +3,8 @@
 Each learner (or extension) runs as a study (insilico_study.study) with the same population, seeds
 and protocol; one row per learner of the RMS error per bout, retention (PT − BSLN) and its
 Bonferroni p, assistance (mean |τ| and g² in the T sessions), intervention on-time and the phase of
-the largest g, as comparison.csv and comparison.md.
+the largest g, as comparison.csv and comparison.md. With ``--record strides`` each learner's
+subjects run in batches, kept as stride records (insilico_study.batch_study): the same table.
 
     pi2aan-compare --subjects 10 --seed 1 --out results/compare
     pi2aan-compare --learners extensions --subjects 10 --seed 1 --out results/extensions
@@ -57,9 +58,10 @@ def compare_learners(subjects: int, seed: int, out: str | Path, profile: str = "
                      config_dir: str | Path = ROOT_CONFIG, overrides: dict[str, dict] | None = None,
                      learners: tuple[tuple[str, str, dict[str, dict]], ...] = LEARNERS, figures: bool = True,
                      progress: bool = True, engine: Engine | None = None,
-                     resume: bool = False) -> list[dict[str, Any]]:
+                     resume: bool = False, record: str = "full", batch_size: int | None = None) -> list[dict[str, Any]]:
     """Run every learner on the same subjects and seeds; write comparison.md and comparison.csv.
-    One engine serves every learner's study (its workers start once)."""
+    One engine serves every learner's study (its workers start once); ``record`` and
+    ``batch_size`` as run_study's."""
     out = Path(out)
     rows = []
     own = engine is None
@@ -70,7 +72,7 @@ def compare_learners(subjects: int, seed: int, out: str | Path, profile: str = "
             for section, values in changes.items():
                 over.setdefault(section, {}).update(values)
             summary = run_study(learner, subjects, seed, out / name, profile, workers, config_dir, over, figures,
-                                progress, engine=eng, resume=resume)
+                                progress, engine=eng, resume=resume, record=record, batch_size=batch_size)
             rows.append(_comparison_row(name, summary))
     finally:
         if own:
@@ -138,12 +140,13 @@ def compare_main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
-    check_out(ap, a.out)
+    check_out(ap, a.out, a)
 
     def body() -> None:
         with make_engine(engine_spec(a)) as eng:
             compare_learners(a.subjects, a.seed, a.out, a.profile, a.workers, a.config,
-                             learners=LEARNER_SETS[a.learners], engine=eng, resume=a.resume)
+                             learners=LEARNER_SETS[a.learners], engine=eng, resume=a.resume, record=a.record,
+                             batch_size=a.batch_size)
         print(f"pi2aan-compare: {Path(a.out) / 'comparison.md'}")
 
     return run_command("pi2aan-compare", body)

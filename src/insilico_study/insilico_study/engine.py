@@ -19,6 +19,11 @@ A task that raises does not stop the others: its outcome carries the error text,
 reports the subject by name and says it is incomplete (:class:`TaskOutcome`). Exceptions are
 caught inside the task, so Dask never retries a deterministic failure.
 
+An engine also says how much memory each of its workers has, where it knows it
+(``memory_per_worker``: this machine's memory shared over the local workers, or the smallest Dask
+worker's memory limit), so that a batch of subjects (``--record strides``, insilico_study.batch_study)
+is sized to fit it.
+
 Progress within a task: the task function receives a ``report(sim_s)`` callable; local workers send
 reports through a queue, Dask workers as structured events (``Worker.log_event``, received by the
 client's ``subscribe_topic``). Reports are best effort: a lost one only delays the progress line.
@@ -97,6 +102,8 @@ class Engine:
 
     name = "engine"
     workers = 1
+    #: bytes of memory per worker, None where unknown
+    memory_per_worker: float | None = None
 
     def run(self, fn: TaskFn, jobs: Iterable[tuple[str, Any]],
             on_progress: Callable[[str, float], None] | None = None) -> Iterator[TaskOutcome]:
@@ -142,6 +149,14 @@ def _drain(q: Any, on_progress: Callable[[str, float], None] | None, stop: threa
             on_progress(key, sim_s)
 
 
+def physical_memory() -> float | None:
+    """This machine's memory in bytes (None where the platform does not say)."""
+    try:
+        return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 class LocalProcesses(Engine):
     """A pool of ``workers`` spawned processes (one task runs in the caller when workers is 1)."""
 
@@ -149,6 +164,7 @@ class LocalProcesses(Engine):
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = max(1, workers or os.cpu_count() or 1)
+        self.memory_per_worker = physical_memory() / self.workers if physical_memory() else None
         self._pool: Any = None
         self._queue: Any = None
 
@@ -302,6 +318,8 @@ class DaskEngine(Engine):
             raise ConfigError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         info = self.client.scheduler_info()
         self.workers = max(1, len(info.get("workers", {})))
+        limits = [w.get("memory_limit") or 0 for w in info.get("workers", {}).values()]
+        self.memory_per_worker = float(min(limits)) if limits and min(limits) > 0 else None
         self.address = self.client.scheduler.address
         self._on_progress: Callable[[str, float], None] | None = None
         self.client.subscribe_topic(PROGRESS_TOPIC, self._event)

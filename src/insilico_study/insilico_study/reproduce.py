@@ -22,6 +22,9 @@ Next to them, each one at a time from the configured readings, the frame of the 
 ``segment_cost_frame``, ``epoch_cost_frame``) and the phase source (notes 18, 19: ``phase_source``),
 ``VARIATIONS``.
 
+With ``--record strides`` each study's subjects run in batches, kept as stride records
+(insilico_study.batch_study): the same findings.
+
 It also measures the phase floor of subject 0 (insilico_study.phase_floor): the lag and jitter of
 the estimated phase in the closed loop, and the error they put under J.
 
@@ -154,17 +157,24 @@ def runs(readings: tuple[tuple[str, dict[str, str]], ...] = READINGS,
 
 def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper", workers: int | None = None,
               config_dir: str | Path = ROOT_CONFIG, readings: tuple[tuple[str, dict[str, str]], ...] = READINGS,
-              progress: bool = True, engine: Engine | None = None, resume: bool = False) -> list[dict[str, Any]]:
-    """Run the matrix and the non-learner control; write reproduction.md and reproduction.json."""
+              progress: bool = True, engine: Engine | None = None, resume: bool = False, record: str = "full",
+              batch_size: int | None = None, variations: tuple[tuple[str, dict[str, dict[str, str]]], ...] = VARIATIONS,
+              base: dict[str, dict] | None = None) -> list[dict[str, Any]]:
+    """Run the matrix and the non-learner control; write reproduction.md and reproduction.json.
+    ``record`` and ``batch_size`` as run_study's; ``base``: configuration changes under every run
+    (a shorter protocol for a test), the run's own on top."""
     out = Path(out)
     if engine is None:
         with make_engine(EngineSpec(workers=workers)) as eng:
-            return reproduce(subjects, seed, out, profile, workers, config_dir, readings, progress, eng, resume)
-    windows = training_windows(config_dir, profile)
+            return reproduce(subjects, seed, out, profile, workers, config_dir, readings, progress, eng, resume,
+                             record, batch_size, variations, base)
+    windows = training_windows(config_dir, profile, base)
     rows = []
-    for name, over, folder in runs(readings):
+    for name, over, folder in runs(readings, variations):
+        over = _on_top(base, over)
         summary = run_study("pi2aan", subjects, seed, out / folder, profile, workers, config_dir, over,
-                            figures=True, progress=progress, engine=engine, resume=resume)
+                            figures=True, progress=progress, engine=engine, resume=resume, record=record,
+                            batch_size=batch_size)
         rows.append({"reading": name, "folder": folder, "overrides": over, "findings": findings(summary, windows)})
     (out / "reproduction.json").write_text(json.dumps(rows, indent=2))
     head = "| finding | " + " | ".join(r["reading"] for r in rows) + " |"
@@ -174,13 +184,23 @@ def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper",
     for f in FINDINGS:
         cells = [("✓ " if r["findings"][f]["reproduced"] else "✗ ") + r["findings"][f]["value"] for r in rows]
         md.append(f"| {f} | " + " | ".join(cells) + " |")
-    floor = measure_phase_floor(config_dir, profile, seed, 0)
+    floor = measure_phase_floor(config_dir, profile, seed, 0, overrides=base)
     md += ["", "## The phase floor (subject 0, configured readings)", "", floor.text() + ".",
            "It is what a person who followed the target perfectly in the presented frame (the true phase "
            "shifted by the mean lag) would still show the learner (insilico_study/phase_floor.py)."]
     (out / "reproduction.md").write_text("\n".join(md) + "\n")
     (out / "phase_floor.json").write_text(json.dumps(floor.__dict__, indent=2))
     return rows
+
+
+def _on_top(base: dict[str, dict] | None, over: dict[str, dict]) -> dict[str, dict]:
+    """``over`` on top of ``base``, node by node (no change without a base)."""
+    if not base:
+        return over
+    merged = {k: dict(v) for k, v in base.items()}
+    for node, values in over.items():
+        merged.setdefault(node, {}).update(values)
+    return merged
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -197,11 +217,12 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
-    check_out(ap, a.out)
+    check_out(ap, a.out, a)
 
     def body() -> None:
         with make_engine(engine_spec(a)) as eng:
-            reproduce(a.subjects, a.seed, a.out, a.profile, a.workers, a.config, engine=eng, resume=a.resume)
+            reproduce(a.subjects, a.seed, a.out, a.profile, a.workers, a.config, engine=eng, resume=a.resume,
+                      record=a.record, batch_size=a.batch_size)
         print(f"pi2aan-reproduce: {Path(a.out) / 'reproduction.md'}")
 
     return run_command("pi2aan-reproduce", body)

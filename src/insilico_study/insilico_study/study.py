@@ -16,7 +16,9 @@ recorder writes it) is written in a temporary folder and moved into place when i
 the result file is written after it, so a subject is either complete (both exist) or absent;
 ``--resume`` re-runs only the absent ones, after checking the result's checksum and its bag's.
 A subject that fails is named with its error, and the study is then incomplete: no summary is
-written and the command exits 1.
+written and the command exits 1. With ``--record strides`` the subjects run in batches and are kept
+as stride records instead (insilico_study.batch_study), with the same summary.json, resume and
+failure handling.
 
     pi2aan-study --learner pi2aan --subjects 10 --seed 1 --profile short --out results/study
 """
@@ -44,11 +46,14 @@ from .closed_loop import ClosedLoop, load_closed_loop_config, subject_seed
 from .engine import Engine, EngineSpec, make_engine
 from .progress import StudyProgress
 from .subject_bag import SubjectBag
-from .subject_result import load_done, result_path, subject_record
+from .subject_result import keep_or_clear, result_path, subject_record
 
 __all__ = ["SubjectJob", "StudyIncomplete", "StudyRun", "record_subject", "run_subject", "prepare_study",
-           "run_subjects", "finish_study", "run_study",
+           "run_subjects", "run_todo", "finish_study", "run_study", "RECORDS",
            "main", "add_engine_arguments", "check_out", "engine_spec", "run_command"]
+
+#: --record: a bag per subject (the per-subject loop), or stride records from batches
+RECORDS = ("full", "strides")
 
 #: the default --config: the checkout's config/, else the installed share/insilico_study/config
 ROOT_CONFIG = default_config_dir("insilico_study", __file__)
@@ -171,10 +176,11 @@ class StudyRun:
 
 def prepare_study(learner: str, subjects: int, seed: int, out: str | Path, profile: str = "short",
                   config_dir: str | Path = ROOT_CONFIG, overrides: dict[str, dict] | None = None,
-                  resume: bool = False) -> StudyRun:
+                  resume: bool = False, record: str = "full") -> StudyRun:
     """The study's jobs, with the complete subjects of an earlier run kept where ``resume``; an
     existing subject without ``resume`` is refused (FileExistsError), as are results made with
-    other settings (ValueError). The configuration is checked here, before any task starts."""
+    other settings or the other ``record`` (ValueError). The configuration is checked here, before
+    any task starts."""
     from training_session.protocol import make_plan
 
     out = Path(out)
@@ -190,16 +196,9 @@ def prepare_study(learner: str, subjects: int, seed: int, out: str | Path, profi
     (out / "bags").mkdir(parents=True, exist_ok=True)
     stats: dict[str, dict[str, Any]] = {}
     for j in jobs:
-        for stale in Path(j.bag).parent.glob(f".{j.name}.partial-*"):
-            shutil.rmtree(stale, ignore_errors=True)  # a task that did not finish: never a result
-        done = load_done(j) if resume else None
+        done = keep_or_clear(j, resume, record)
         if done is not None:
             stats[j.name] = done
-        elif Path(j.bag).exists() or result_path(j).exists():
-            if not resume:
-                raise FileExistsError(f"{j.bag} exists: choose an empty --out folder, or --resume")
-            shutil.rmtree(j.bag, ignore_errors=True)  # a bag without its analysis: run it again
-            result_path(j).unlink(missing_ok=True)
     return StudyRun(out, learner, seed, profile, jobs, stats, plan_s)
 
 
@@ -230,6 +229,17 @@ def run_subjects(engine: Engine, studies: list[StudyRun], progress: bool = True)
     if failures:
         raise StudyIncomplete(failures, studies[0].out if len(studies) == 1 else studies[0].out.parent)
     return time.perf_counter() - t0
+
+
+def run_todo(engine: Engine, studies: list[StudyRun], progress: bool = True, record: str = "full",
+             batch_size: int | None = None) -> float:
+    """The studies' missing subjects: one task each (run_subjects), or with ``record`` "strides" in
+    batches (insilico_study.batch_study.run_batches); returns the wall seconds."""
+    if record == "strides":
+        from .batch_study import run_batches
+
+        return run_batches(engine, studies, batch_size, progress)
+    return run_subjects(engine, studies, progress)
 
 
 def finish_study(st: StudyRun, engine: Engine, wall: float, ran: list[str], figures: bool = True,
@@ -269,20 +279,22 @@ def finish_study(st: StudyRun, engine: Engine, wall: float, ran: list[str], figu
 def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: str = "short",
               workers: int | None = None, config_dir: str | Path = ROOT_CONFIG,
               overrides: dict[str, dict] | None = None, figures: bool = True, progress: bool = True,
-              engine: Engine | None = None, resume: bool = False) -> dict[str, Any]:
-    """Run ``subjects`` simulated subjects, write their bags under ``out/bags`` and analyse them.
+              engine: Engine | None = None, resume: bool = False, record: str = "full",
+              batch_size: int | None = None) -> dict[str, Any]:
+    """Run ``subjects`` simulated subjects, write their bags under ``out/bags`` and analyse them
+    (``record`` "strides": in batches of ``batch_size``, as stride records under ``out/strides``).
 
     ``engine`` runs the subjects (default: local processes, ``workers`` of them, for this call).
     With ``resume`` the complete subjects of an earlier run into ``out`` are kept, the rest run;
     without it, an existing subject is refused. Returns the summary as written to summary.json,
     plus the wall times of timing.json under ``"timing"``. Raises :class:`StudyIncomplete` when a
     subject failed."""
-    st = prepare_study(learner, subjects, seed, out, profile, config_dir, overrides, resume)
+    st = prepare_study(learner, subjects, seed, out, profile, config_dir, overrides, resume, record)
     ran = [j.name for j in st.todo]
     own = engine is None
     eng = engine or make_engine(EngineSpec(workers=max(1, min(workers or os.cpu_count() or 1, max(len(ran), 1)))))
     try:
-        wall = run_subjects(eng, [st], progress)
+        wall = run_todo(eng, [st], progress, record, batch_size)
         return finish_study(st, eng, wall, ran, figures, progress)
     finally:
         if own:
@@ -290,7 +302,8 @@ def run_study(learner: str, subjects: int, seed: int, out: str | Path, profile: 
 
 
 def add_engine_arguments(ap: argparse.ArgumentParser) -> None:
-    """--workers, --scheduler, --cluster, --cluster-config and --resume, shared by the study commands."""
+    """--workers, --scheduler, --cluster, --cluster-config, --resume, --record and --batch-size,
+    shared by the study commands."""
     g = ap.add_argument_group("where the subjects run (docs/study.md, 'On a cluster')")
     g.add_argument("--workers", type=int, default=None,
                    help="local worker processes, or the workers of --cluster local (default: one per core)")
@@ -302,10 +315,17 @@ def add_engine_arguments(ap: argparse.ArgumentParser) -> None:
                    help="YAML mapping of the cluster's options (SLURMCluster/PBSCluster keywords, plus 'jobs')")
     ap.add_argument("--resume", action="store_true",
                     help="keep the complete subjects of an interrupted run into --out and run the rest")
+    ap.add_argument("--record", default="full", choices=RECORDS,
+                    help="full: a bag per subject (default); strides: per-stride arrays, subjects run in batches")
+    ap.add_argument("--batch-size", type=int, default=None,
+                    help="subjects per batch with --record strides (default: shared over the workers, at most 250)")
 
 
-def check_out(ap: ArgumentParser, out: str) -> None:
-    """--out must be a folder that can be written (or made): else one line and exit 2, before work."""
+def check_out(ap: ArgumentParser, out: str, a: argparse.Namespace | None = None) -> None:
+    """--out must be a folder that can be written (or made), and a --batch-size >= 1 goes with
+    --record strides: else one line and exit 2, before work."""
+    if a is not None and a.batch_size is not None and (a.record != "strides" or a.batch_size < 1):
+        ap.error(f"--batch-size {a.batch_size}: expected >= 1, with --record strides")
     try:
         writable_folder(out, "--out")
     except ConfigError as exc:
@@ -350,26 +370,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--population", default="default", choices=("default", "non-learner"),
                     help="the drawn subjects, or the same subjects with every learning rate zero (a control)")
     ap.add_argument("--out", required=True, metavar="DIR", help="output folder (bags/, summary.json, report.md)")
-    ap.add_argument("--record", default="full", choices=("full", "strides"),
-                    help="full: a bag per subject (default); strides: per-stride arrays, subjects run in batches")
-    ap.add_argument("--batch-size", type=int, default=None, help="subjects per batch with --record strides")
     add_engine_arguments(ap)
     a = ap.parse_args(argv)
     if a.subjects < 1:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
-    if a.record == "strides" and (a.resume or (a.batch_size is not None and a.batch_size < 1)):
-        ap.error("--record strides: expected no --resume (not supported) and a --batch-size >= 1")
-    check_out(ap, a.out)
+    check_out(ap, a.out, a)
     over = {"orthosis_sim": {"population_kind": a.population}}
 
     def body() -> None:
         with make_engine(engine_spec(a)) as eng:
-            if a.record == "strides":
-                from .batch_study import run_study_strides
-                run_study_strides(a.learner, a.subjects, a.seed, a.out, a.profile, a.config, over, eng, a.batch_size)
-                return
             run_study(a.learner, a.subjects, a.seed, a.out, a.profile, a.workers, a.config, over, engine=eng,
-                      resume=a.resume)
+                      resume=a.resume, record=a.record, batch_size=a.batch_size)
 
     return run_command("pi2aan-study", body)
 

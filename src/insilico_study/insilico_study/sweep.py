@@ -15,7 +15,9 @@ the listed values. With ``--samples N`` the ranges are sampled by a Latin hyperc
 (seeded by ``--seed``; listed values are cycled through the points); otherwise they form a grid
 of ``--levels`` values each, crossed with the listed ones. Every subject of every point runs as one
 batch of tasks on the engine (local processes or Dask, ``--scheduler``/``--cluster``), so a cluster
-stays busy across points; ``--resume`` keeps what an interrupted sweep finished.
+stays busy across points; ``--resume`` keeps what an interrupted sweep finished. With ``--record
+strides`` the subjects of each point run in batches (a batch never spans points), kept as stride
+records (insilico_study.batch_study): the same table.
 
 Per point it writes one row of the findings (sweep.csv, sweep.md): the intervention on-time of
 each T session and its slope over the sessions (B2), how many subjects reached compliance in T-1,
@@ -53,7 +55,7 @@ from .study import (
     finish_study,
     prepare_study,
     run_command,
-    run_subjects,
+    run_todo,
 )
 
 __all__ = ["Vary", "parse_vary", "design", "point_overrides", "finding_row", "run_sweep", "main"]
@@ -268,9 +270,10 @@ def sensitivity_figure(rows: list[dict[str, Any]], names: list[str], out: Path) 
 def run_sweep(vary: list[Vary], subjects: int, seed: int, out: str | Path, profile: str = "short",
               samples: int | None = None, levels: int = 3, learner: str = "pi2aan",
               config_dir: str | Path = ROOT_CONFIG, engine: Engine | None = None, resume: bool = False,
-              progress: bool = True, base: dict[str, dict] | None = None) -> list[dict[str, Any]]:
-    """Run every point's study (one batch of tasks), then write the table and the figure.
-    Raises StudyIncomplete (from run_subjects) when a subject of any point failed."""
+              progress: bool = True, base: dict[str, dict] | None = None, record: str = "full",
+              batch_size: int | None = None) -> list[dict[str, Any]]:
+    """Run every point's study (one batch of tasks), then write the table and the figure; ``record``
+    and ``batch_size`` as run_study's. Raises StudyIncomplete when a subject of any point failed."""
     out = Path(out)
     points = design(vary, samples, levels, seed)
     manifest = {"vary": [v.__dict__ for v in vary], "samples": samples, "levels": levels, "seed": seed,
@@ -284,13 +287,13 @@ def run_sweep(vary: list[Vary], subjects: int, seed: int, out: str | Path, profi
     # every point checked (prepare_study refuses a bad one before it writes) before the design is
     # written: a refused command leaves no sweep.json to block the corrected one
     studies = [prepare_study(learner, subjects, seed, out / "points" / f"p{i:03d}", profile, config_dir,
-                             point_overrides(p, base), resume) for i, p in enumerate(points)]
+                             point_overrides(p, base), resume, record) for i, p in enumerate(points)]
     mf.write_text(json.dumps(manifest, indent=2))
     ran = [[j.name for j in st.todo] for st in studies]
     own = engine is None
     eng = engine or make_engine(EngineSpec())
     try:
-        wall = run_subjects(eng, studies, progress)
+        wall = run_todo(eng, studies, progress, record, batch_size)
         summaries = [finish_study(st, eng, wall, r, figures=False, progress=False) for st, r in zip(studies, ran)]
     finally:
         if own:
@@ -333,7 +336,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--subjects must be >= 1, not {a.subjects}")
     if a.samples is not None and a.samples < 1:
         ap.error(f"--samples must be >= 1, not {a.samples}")
-    check_out(ap, a.out)
+    check_out(ap, a.out, a)
 
     def body() -> None:
         vary = [parse_vary(v) for v in a.vary]
@@ -344,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
         design(vary, a.samples, a.levels, a.seed)  # a bad design is refused before any engine starts
         with make_engine(engine_spec(a)) as eng:
             run_sweep(vary, a.subjects, a.seed, a.out, a.profile, a.samples, a.levels, a.learner, a.config, eng,
-                      a.resume)
+                      a.resume, record=a.record, batch_size=a.batch_size)
 
     return run_command("pi2aan-sweep", body)
 
