@@ -45,7 +45,7 @@ def test_reproduce_in_batches_gives_the_findings_of_full_records(tmp_path):
                   record=record, **KW)
     full = json.loads((tmp_path / "full" / "reproduction.json").read_text())
     assert [r["folder"] for r in full] == ["reading_1", "non_learner"]
-    assert full[0]["overrides"]["session_manager"] == TINY["session_manager"]  # the base under the run's own
+    assert full[0]["overrides"]["session_manager"] == json.loads(json.dumps(TINY["session_manager"]))  # the base
     for name in ("reproduction.json", "reproduction.md"):
         assert (tmp_path / "strides" / name).read_text() == (tmp_path / "full" / name).read_text()
     assert sorted(p.name for p in (tmp_path / "strides" / "non_learner" / "strides").iterdir()) == [
@@ -99,7 +99,9 @@ def test_resume_with_stride_records_batches_only_the_missing_subjects(tmp_path):
         with pytest.raises(ConfigError, match="made with --record strides, not --record full"):
             run_study("pi2aan", 3, 5, tmp_path, engine=eng, resume=True, overrides=TINY, figures=False, **KW)
         npz = tmp_path / "strides" / "subject_00.npz"
-        npz.write_bytes(npz.read_bytes()[:-1] + b"\0")
+        data = bytearray(npz.read_bytes())
+        data[len(data) // 2] ^= 0xFF  # one byte of the arrays changed
+        npz.write_bytes(bytes(data))
         with pytest.raises(ConfigError, match=r"subject_00.npz: damaged \(its SHA-256"):
             run_study("pi2aan", 3, 5, tmp_path, engine=eng, resume=True, **kw)
     assert npz.is_file() and (tmp_path / "subjects" / "subject_00.json").is_file()

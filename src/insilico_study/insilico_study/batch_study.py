@@ -150,7 +150,7 @@ def run_batches(engine: Engine, studies: StudyRun | list[StudyRun], size: int | 
     the wall seconds. Raises StudyIncomplete naming the subjects of every failed batch."""
     studies = [studies] if isinstance(studies, StudyRun) else list(studies)
     n_todo = sum(len(st.todo) for st in studies)
-    b = batch_size_for(n_todo, engine.workers, size, engine.memory_per_worker)
+    b = batch_size_for(n_todo, engine.workers, size, getattr(engine, "memory_per_worker", None))
     batches = make_batches(studies, b)
     total = sum(len(st.jobs) for st in studies)
     bar = StudyProgress(total, max((st.plan_s for st in studies), default=1.0), enabled=progress,
