@@ -164,3 +164,27 @@ def test_the_documented_slurm_config_makes_a_job_script(tmp_path):
         script = c.job_script()
     assert "#SBATCH" in script and "--nthreads 1" in script, script
     assert "#SBATCH -t 02:00:00" in script and "#SBATCH --mem=" in script, script
+
+
+@pytest.mark.slow
+def test_dask_study_in_batches_equals_the_local_one(tmp_path, cluster):
+    """--record strides on Dask workers: the batches (one subject each) go to the workers, which
+    write the stride records; the summary is the local run's, byte for byte."""
+    from insilico_study.engine import DaskEngine, EngineSpec, make_engine
+    from insilico_study.study import run_study
+
+    kw = dict(config_dir=ROOT / "config", overrides=TINY, figures=False, progress=False, record="strides",
+              batch_size=1)
+    with make_engine(EngineSpec(workers=1)) as eng:
+        run_study("pi2aan", 2, 3, tmp_path / "local", engine=eng, **kw)
+    address = cluster.start(2)
+    engine = DaskEngine(scheduler=address)
+    try:
+        wait_until(lambda: len(engine.client.scheduler_info()["workers"]) == 2, TIMEOUT,
+                   f"two workers at {address}\n{cluster.logs()}")
+        run_study("pi2aan", 2, 3, tmp_path / "dask", engine=engine, **kw)
+    finally:
+        engine.close()
+    assert (tmp_path / "dask" / "summary.json").read_bytes() == (tmp_path / "local" / "summary.json").read_bytes()
+    assert sorted(p.name for p in (tmp_path / "dask" / "strides").iterdir()) == [f"subject_{i:02d}.npz"
+                                                                                for i in range(2)]
