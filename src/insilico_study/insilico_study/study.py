@@ -183,6 +183,8 @@ def prepare_study(learner: str, subjects: int, seed: int, out: str | Path, profi
     any task starts."""
     from training_session.protocol import make_plan
 
+    if record not in RECORDS:
+        raise ValueError(f"record {record!r}: expected one of {', '.join(RECORDS)}")
     out = Path(out)
     plan_s = make_plan(load_closed_loop_config(config_dir, profile, overrides=overrides).profile).end
     jobs = [SubjectJob(str(out / "bags" / f"subject_{i:02d}"), str(config_dir), profile, seed, i, learner, overrides)
