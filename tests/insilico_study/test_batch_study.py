@@ -146,3 +146,16 @@ def test_batch_size_goes_with_record_strides(tmp_path, capsys, prog):
     with pytest.raises(SystemExit) as exc:
         entry(["--record", "strides", "--batch-size", "0", "--out", str(tmp_path / "s")])
     assert exc.value.code == 2
+
+
+def test_a_damaged_result_is_refused_in_one_line_exit_2(tmp_path, capsys):
+    from insilico_study.study import main
+
+    (tmp_path / "strides").mkdir()
+    (tmp_path / "subjects").mkdir()
+    (tmp_path / "strides" / "subject_00.npz").write_bytes(b"PK")
+    (tmp_path / "subjects" / "subject_00.json").write_text('{"format": "pi2aan-study-subject-strides/1", "x": 1}')
+    rc = main(["--record", "strides", "--resume", "--subjects", "1", "--out", str(tmp_path)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1
+    assert err.startswith("pi2aan-study: ") and "subject_00.json: damaged (its SHA-256 does not match" in err
