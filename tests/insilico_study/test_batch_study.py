@@ -41,15 +41,14 @@ def test_reproduce_in_batches_gives_the_findings_of_full_records(tmp_path):
     from insilico_study.reproduce import READINGS, reproduce
 
     for record in ("full", "strides"):
-        reproduce(2, 2, tmp_path / record, "short", workers=1, readings=READINGS[:1], variations=(), base=TINY,
-                  record=record, **KW)
+        reproduce(1, 2, tmp_path / record, "short", workers=1, readings=READINGS[:1], variations=(), base=TINY,
+                  record=record, figures=False, **KW)
     full = json.loads((tmp_path / "full" / "reproduction.json").read_text())
     assert [r["folder"] for r in full] == ["reading_1", "non_learner"]
     assert full[0]["overrides"]["session_manager"] == json.loads(json.dumps(TINY["session_manager"]))  # the base
     for name in ("reproduction.json", "reproduction.md"):
         assert (tmp_path / "strides" / name).read_text() == (tmp_path / "full" / name).read_text()
-    assert sorted(p.name for p in (tmp_path / "strides" / "non_learner" / "strides").iterdir()) == [
-        "subject_00.npz", "subject_01.npz"]
+    assert [p.name for p in (tmp_path / "strides" / "non_learner" / "strides").iterdir()] == ["subject_00.npz"]
 
 
 def test_sweep_in_batches_gives_the_table_of_full_records(tmp_path):

@@ -159,21 +159,21 @@ def reproduce(subjects: int, seed: int, out: str | Path, profile: str = "paper",
               config_dir: str | Path = ROOT_CONFIG, readings: tuple[tuple[str, dict[str, str]], ...] = READINGS,
               progress: bool = True, engine: Engine | None = None, resume: bool = False, record: str = "full",
               batch_size: int | None = None, variations: tuple[tuple[str, dict[str, dict[str, str]]], ...] = VARIATIONS,
-              base: dict[str, dict] | None = None) -> list[dict[str, Any]]:
+              base: dict[str, dict] | None = None, figures: bool = True) -> list[dict[str, Any]]:
     """Run the matrix and the non-learner control; write reproduction.md and reproduction.json.
-    ``record`` and ``batch_size`` as run_study's; ``base``: configuration changes under every run
-    (a shorter protocol for a test), the run's own on top."""
+    ``record``, ``batch_size`` and ``figures`` as run_study's; ``base``: configuration changes
+    under every run (a shorter protocol for a test), the run's own on top."""
     out = Path(out)
     if engine is None:
         with make_engine(EngineSpec(workers=workers)) as eng:
             return reproduce(subjects, seed, out, profile, workers, config_dir, readings, progress, eng, resume,
-                             record, batch_size, variations, base)
+                             record, batch_size, variations, base, figures)
     windows = training_windows(config_dir, profile, base)
     rows = []
     for name, over, folder in runs(readings, variations):
         over = _on_top(base, over)
         summary = run_study("pi2aan", subjects, seed, out / folder, profile, workers, config_dir, over,
-                            figures=True, progress=progress, engine=engine, resume=resume, record=record,
+                            figures=figures, progress=progress, engine=engine, resume=resume, record=record,
                             batch_size=batch_size)
         rows.append({"reading": name, "folder": folder, "overrides": over, "findings": findings(summary, windows)})
     (out / "reproduction.json").write_text(json.dumps(rows, indent=2))
