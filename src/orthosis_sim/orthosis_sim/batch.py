@@ -2,8 +2,10 @@
 
 :class:`BatchSimulation` runs N :class:`~orthosis_sim.simulation.Simulation` objects in lock-step
 (one sample each per :meth:`step`): the plant update, sensors and foot switches are numpy
-operations over the N subjects, while the stride-level work (new strides, learning, rest) stays
-in each subject's own Simulation, called at its stride boundaries. Subject j of a batch produces
+operations over the N subjects, and so is the stride-level work where it can be
+(orthosis_sim.batch_strides: strides planned ahead for many subjects at once, the learner's update
+at each boundary on arrays); each subject's own Simulation keeps its person (learner, target) and
+random streams. Subject j of a batch produces
 bit-identical samples to ``Simulation(cfg, subjects[j], seeds[j])`` driven with the same commands
 (the same random streams, consumed in the same order, and the same floating-point operations in
 the same order) — a test checks it.
@@ -17,8 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .batch_strides import BatchStrides
 from .human import Subject
-from .simulation import DEG, K_TABLE, SensorSample, SimConfig, Simulation, pop_until
+from .simulation import _NOISE_BLOCK, DEG, K_TABLE, SensorSample, SimConfig, Simulation, pop_until
 
 __all__ = ["BatchSample", "BatchSimulation"]
 
@@ -70,25 +73,17 @@ class BatchSimulation:
         self._ar = np.arange(n)
         longest = max(s.stride_time_s for s in subjects) * (1 + 10 * max(s.stride_time_cv for s in subjects) + 0.05)
         self._L = int(math.ceil(longest * cfg.sample_rate_hz)) + 4
-        L = self._L
-        self._th = np.zeros((n, L))
-        self._dth = np.zeros((n, L))
-        self._entry_buf = np.full((n, L), K_TABLE, dtype=np.intp)
-        self._phase = np.zeros((n, L))
-        self._rec_th = np.zeros((n, L))
-        self._rec_tau = np.zeros((n, L))
-        self._rec_ref = np.full((n, L), math.nan)  # θ_d presented with each sample's command (deg, NaN: none)
-        self._k0 = np.zeros(n, dtype=np.int64)
-        self._end = np.zeros(n, dtype=np.int64)      # first sample after the current stride
-        self._in_stride = np.zeros(n, dtype=bool)
+        self.strides = BatchStrides(self.sims, self._L)
         self._wanted = np.ones(n, dtype=bool)
-        self._stand_th = np.array([s._stand_th for s in self.sims])
-        self._switch = np.full((n, 4), math.inf)      # heel close/open, toe close/open
         self._rows = np.array([s.plant._rows for s in self.sims])  # (n, K+1, 24)
         self._z = np.zeros((n, 4))
         self._entry = np.full(n, K_TABLE, dtype=np.intp)
         self._motor = np.zeros(n)
-        self._noise = np.zeros((n, 0, 3))
+        # sensor noise, NOISE_BLOCK samples at a time per subject (Simulation._refill_noise, over subjects)
+        self._ou_rho = np.array([s._ou_rho for s in self.sims])
+        self._ou_in = np.array([s._ou_in for s in self.sims])
+        self._motor_last = np.zeros(n)
+        self._noise = np.zeros((0, 3, n))
         self._noise_i = 0
         self._q = self.sims[0]._q
         self._vel_a = self.sims[0]._vel_a
@@ -128,11 +123,12 @@ class BatchSimulation:
         tau = np.clip(tau, -self.cfg.torque_limit_nm, self.cfg.torque_limit_nm)  # as Simulation.step: saturation
         self.sample()
         if reference_rad is not None:
+            st = self.strides
             ref = np.asarray(reference_rad, dtype=float) / DEG
-            ins = self._in_stride
-            i = np.where(ins, self.k - self._k0, 0)
+            ins = st.in_stride
+            i = np.where(ins, self.k - st.k0, 0)
             ref = np.where(np.isfinite(ref), ref, math.nan)
-            self._rec_ref[self._ar, i] = np.where(ins, ref, self._rec_ref[self._ar, i])
+            st.rec_ref[self._ar, i] = np.where(ins, ref, st.rec_ref[self._ar, i])
         r = self._rows[self._ar, self._entry].reshape(self.n, 4, 6)
         x = np.concatenate([self._z, tau[:, None], self._motor[:, None]], axis=1)  # e, de, t, dt, tau, u1
         p = r * x[:, None, :]
@@ -143,26 +139,20 @@ class BatchSimulation:
         return self._current
 
     # ---- internals -------------------------------------------------------------------------
-    def _reload(self, j: int) -> None:
-        sim = self.sims[j]
-        st = sim._stride
-        if st is None:
-            self._in_stride[j] = False
-            self._stand_th[j] = sim._stand_th
-            self._end[j] = np.iinfo(np.int64).max
-            return
-        n = st.n
-        if n > self._L:
-            raise RuntimeError(f"stride of {n} samples exceeds the batch buffer ({self._L})")
-        self._in_stride[j] = True
-        self._k0[j] = st.k0
-        self._end[j] = st.k0 + n
-        self._th[j, :n] = st.th
-        self._dth[j, :n] = st.dth
-        self._rec_ref[j, :n] = math.nan
-        self._entry_buf[j, :n] = st.entry
-        self._phase[j, :n] = st.phase
-        self._switch[j] = (*st.heel, *st.toe)
+    def _refill_noise(self) -> None:
+        """Simulation._refill_noise for every subject: each subject's own stream, the same
+        Ornstein–Uhlenbeck recursion m_k = c n_k + ρ m_{k−1} element by element, over subjects."""
+        z = np.stack([sim._r_noise.standard_normal((_NOISE_BLOCK, 3)) for sim in self.sims], axis=2)  # (B, 3, n)
+        c, rho, y = self._ou_in, self._ou_rho, self._motor_last
+        m = z[:, 0]
+        for b in range(_NOISE_BLOCK):
+            y = c * m[b] + rho * y
+            m[b] = y
+        self._motor_last = y
+        z[:, 1] *= self.sims[0]._angle_sd
+        z[:, 2] *= self.sims[0]._torque_sd
+        self._noise = z
+        self._noise_i = 0
 
     def _sync_events(self, j: int) -> None:
         sim = self.sims[j]
@@ -172,46 +162,34 @@ class BatchSimulation:
     def _measure(self) -> BatchSample:
         k = self.k
         t = k / self._rate
-        need = np.nonzero(np.where(self._in_stride, k >= self._end, self._wanted))[0]
-        for j in need.tolist():
-            sim = self.sims[j]
-            st = sim._stride
-            if st is not None:  # hand the stride's record to the subject's own Simulation
-                m = k - st.k0
-                st.rec_th = self._rec_th[j, :m].tolist()
-                st.rec_tau = self._rec_tau[j, :m].tolist()
-                st.rec_ref = self._rec_ref[j, :m].tolist()
-            sim.k = k
-            sim._prepare(k)
-            self._reload(j)
-            self._sync_events(j)
-        ins = self._in_stride
-        i = np.where(ins, k - self._k0, 0)
+        st = self.strides
+        need = np.nonzero(np.where(st.in_stride, k >= st.end, self._wanted))[0]
+        if need.size:
+            for j in st.turn_over(k, need, self._wanted).tolist():
+                self._sync_events(j)
+        ins = st.in_stride
         ar = self._ar
-        th_int = np.where(ins, self._th[ar, i], self._stand_th)
-        dth_int = np.where(ins, self._dth[ar, i], 0.0)
-        self._entry = np.where(ins, self._entry_buf[ar, i], K_TABLE)
-        phase = np.where(ins, self._phase[ar, i], 0.0)
+        i = np.where(ins, k - st.k0, 0)
+        th_int = np.where(ins, st.th[ar, i], st.stand_th)
+        self._entry = np.where(ins, st.entry[ar, i], K_TABLE)
+        phase = np.where(ins, st.phase[ar, i], 0.0)
         z = self._z
         theta = th_int + z[:, 0]
-        self._rec_th[ar, i] = np.where(ins, theta, self._rec_th[ar, i])
-        self._rec_tau[ar, i] = np.where(ins, z[:, 2], self._rec_tau[ar, i])
-        sw = self._switch
+        st.rec_th[ar, i] = np.where(ins, theta, st.rec_th[ar, i])
+        st.rec_tau[ar, i] = np.where(ins, z[:, 2], st.rec_tau[ar, i])
+        sw = st.switch
         heel = np.where(ins, (sw[:, 0] <= t) & (t < sw[:, 1]), True)
         toe = np.where(ins, (sw[:, 2] <= t) & (t < sw[:, 3]), True)
-        if self._noise_i >= self._noise.shape[1]:
-            for sim in self.sims:
-                sim._refill_noise()
-            self._noise = np.stack([np.array([sim._noise, sim._noise_angle, sim._noise_torque]).T for sim in self.sims])
-            self._noise_i = 0
-        noise = self._noise[:, self._noise_i]
+        if self._noise_i >= self._noise.shape[0]:
+            self._refill_noise()
+        noise = self._noise[self._noise_i]
         self._noise_i += 1
-        self._motor = noise[:, 0].copy()
-        a = theta + noise[:, 1]
+        self._motor = noise[0]
+        a = theta + noise[1]
         if self._q:
             a = np.round(a / self._q) * self._q
         if k == 0:
-            self._vel = dth_int + z[:, 1]
+            self._vel = np.where(ins, st.dth0, 0.0) + z[:, 1]
         else:
             self._vel = self._vel + self._vel_a * ((a - self._q_prev) / self.dt - self._vel)
         self._q_prev = a
@@ -226,5 +204,4 @@ class BatchSimulation:
             if sim._events_to and sim._events_to[0] <= t:
                 to[j] = pop_until(sim._events_to, t)
             self._sync_events(j)
-        return BatchSample(t, a, self._vel, z[:, 2] + noise[:, 2], heel, toe, hs, to, phase, th_int, ins.copy(), theta)
-
+        return BatchSample(t, a, self._vel, z[:, 2] + noise[2], heel, toe, hs, to, phase, th_int, ins.copy(), theta)

@@ -43,21 +43,33 @@ class FootSwitchModel:
         A fixed number of draws per stride, whatever the outcome, so that the random stream and
         thus every other stride stay the same when a rate changes.
         """
-        d = rng.random(6)
-        j = rng.standard_normal(2)
-        lat_hs = max(0.0, self.latency_s + self.jitter_s * j[0])
-        lat_to = max(0.0, self.latency_s + self.jitter_s * j[1])
+        d, j = self.draw(rng)
+        return self.timeline(t_hs, duration, toe_off_frac, d, j)
+
+    @staticmethod
+    def draw(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """One stride's draws (6 uniforms, 2 normals): they do not depend on when the stride starts,
+        so a batch can draw them ahead (orthosis_sim.stride_plan)."""
+        return rng.random(6), rng.standard_normal(2)
+
+    def timeline(self, t_hs: float, duration: float, toe_off_frac: float, d: np.ndarray,
+                 j: np.ndarray) -> SwitchTimeline:
+        """The switch intervals and reported events of a stride from its draws (:meth:`draw`)."""
+        j0, j1 = j.tolist()
+        lat_hs = max(0.0, self.latency_s + self.jitter_s * j0)
+        lat_to = max(0.0, self.latency_s + self.jitter_s * j1)
+        d0, d1, d2, d3, d4, d5 = d.tolist()
         t_to = t_hs + toe_off_frac * duration
         hs = t_hs + lat_hs
         to = t_to + lat_to
-        heel_ok = d[0] >= self.miss_rate
-        toe_ok = d[1] >= self.miss_rate
+        heel_ok = d0 >= self.miss_rate
+        toe_ok = d1 >= self.miss_rate
         heel = (hs, t_hs + HEEL_OFF_FRAC * duration) if heel_ok else None
         toe = (t_hs + TOE_ON_FRAC * duration, to) if toe_ok else None
         hss = [hs] if heel_ok else []
         tos = [to] if toe_ok else []
-        if d[2] < self.spurious_rate:  # a heel bounce somewhere in the stride
-            hss.append(t_hs + d[4] * duration)
-        if d[3] < self.spurious_rate:
-            tos.append(t_hs + d[5] * duration)
+        if d2 < self.spurious_rate:  # a heel bounce somewhere in the stride
+            hss.append(t_hs + d4 * duration)
+        if d3 < self.spurious_rate:
+            tos.append(t_hs + d5 * duration)
         return SwitchTimeline(heel, toe, tuple(sorted(hss)), tuple(sorted(tos)))

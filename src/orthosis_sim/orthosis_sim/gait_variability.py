@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 __all__ = ["KNOTS", "PUSH_OFF_HALF_WIDTH", "DRAWS_PER_STRIDE", "ShapeProcess", "envelope", "push_off_bump",
-           "stride_angles"]
+           "stride_angles", "stride_angles_rows"]
 
 #: knots of the shape process per stride (its resolution: harmonics well above 10 are resolved)
 KNOTS = 50
@@ -113,3 +113,33 @@ def stride_angles(u: np.ndarray, base_grid: np.ndarray, env_grid: np.ndarray, bu
     j1 = (j0 + 1) % n
     base = base_grid[j0] * (1.0 - g) + base_grid[j1] * g
     return base + env * np.interp(u, _KNOT_U, knots)
+
+
+def stride_angles_rows(u: np.ndarray, base_grids: np.ndarray, env_grids: np.ndarray, bump_grids: np.ndarray,
+                       shift: np.ndarray, knots: np.ndarray) -> np.ndarray:
+    """:func:`stride_angles` of P strides at once (row p: u[p], the grids' row p, shift[p], knots[p]).
+
+    The same operations element by element (so the same bits per row); the grids are gathered
+    through flat indices, and the knots interpolated row by row with np.interp itself.
+    """
+    p, n = base_grids.shape
+    off = (np.arange(p) * n)[:, None]
+    env_f, bump_f, base_f = env_grids.ravel(), bump_grids.ravel(), base_grids.ravel()
+    pos = u * n
+    i0 = pos.astype(int) % n
+    f = pos - np.floor(pos)
+    i1 = (i0 + 1) % n + off
+    i0 += off
+    g0 = 1.0 - f
+    env = env_f[i0] * g0 + env_f[i1] * f
+    w = bump_f[i0] * g0 + bump_f[i1] * f
+    warped = ((u - shift[:, None] * w) % 1.0) * n
+    j0 = warped.astype(int) % n
+    g = warped - np.floor(warped)
+    j1 = (j0 + 1) % n + off
+    j0 += off
+    base = base_f[j0] * (1.0 - g) + base_f[j1] * g
+    eta = np.empty_like(u)
+    for r in range(p):
+        eta[r] = np.interp(u[r], _KNOT_U, knots[r])
+    return base + env * eta

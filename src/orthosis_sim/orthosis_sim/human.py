@@ -67,10 +67,16 @@ class MotorLearner:
     def learned_at(self, u: np.ndarray) -> np.ndarray:
         """x at cycle fractions u, periodic linear interpolation between bin centres."""
         x = self.learned_deg
+        i0, i1, w0, w1 = self.interp_weights(u)
+        return x[i0] * w0 + x[i1] * w1
+
+    def interp_weights(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The bins and weights of :meth:`learned_at` at u: x(u) = x[i0]·w0 + x[i1]·w1. They do not
+        depend on what is learned, so a batch computes them when it plans a stride."""
         pos = (np.asarray(u) % 1.0) * self.bins - 0.5
         i0 = np.floor(pos).astype(int)
         f = pos - i0
-        return x[i0 % self.bins] * (1 - f) + x[(i0 + 1) % self.bins] * f
+        return i0 % self.bins, (i0 + 1) % self.bins, 1 - f, f
 
     def authority(self) -> np.ndarray:
         """α per bin: how much of the person's own stride-to-stride variation shows in the ankle.

@@ -22,12 +22,13 @@ import numpy as np
 
 from .config import SimConfig, SimNodeConfig
 from .events import FootSwitchModel, SwitchTimeline
-from .gait_variability import DRAWS_PER_STRIDE, ShapeProcess, envelope, push_off_bump, stride_angles
+from .gait_variability import envelope, push_off_bump, stride_angles
 from .human import MotorLearner, Subject
 from .normative_gait import BaselineShape, interp_periodic, stride_perturbation
 from .plant import AnklePlant
+from .stride_plan import StrideSource
 
-__all__ = ["SimConfig", "SimNodeConfig", "SensorSample", "Simulation"]
+__all__ = ["SimConfig", "SimNodeConfig", "SensorSample", "Simulation", "teach"]
 
 DEG = math.pi / 180.0
 K_TABLE = 200        # phase entries of the stiffness/transition table (+1 for standing)
@@ -101,7 +102,7 @@ class Simulation:
         # stride-to-stride variability (gait_variability): the shape's envelope, the push-off warp
         self._env = envelope(grid_u, s.shape_sd_deg, s.shape_envelope)
         self._bump = push_off_bump(grid_u, s.toe_off_frac)
-        self._shape = ShapeProcess(s.shape_corner_harmonic)
+        self._strides = StrideSource(s, r_stride, r_events)  # each stride's draws (stride_plan)
         # plant: one transition per phase entry, plus standing (foot flat, stance stiffness)
         ku = (np.arange(K_TABLE) + 0.5) / K_TABLE
         k = np.append(s.stiffness(ku), s.k_stance_nm_rad)
@@ -124,7 +125,6 @@ class Simulation:
         self._stride: _Stride | None = None
         self._stand_since = 0.0
         self._stride_count = 0
-        self._prev_T_dev = 0.0
         self._events_hs: list[float] = []
         self._events_to: list[float] = []
         self._motor = 0.0        # motor noise torque held over the current sample
@@ -222,14 +222,8 @@ class Simulation:
         self._noise_i = 0
 
     def _new_stride(self, t0: float) -> _Stride:
-        s = self.subject
-        r = self._r_stride
-        z = r.standard_normal(DRAWS_PER_STRIDE)  # fixed draws per stride
-        dev = s.stride_time_ar * self._prev_T_dev + math.sqrt(1 - s.stride_time_ar**2) * s.stride_time_cv * z[0]
-        self._prev_T_dev = dev
-        dur = s.stride_time_s * (1.0 + dev)
-        shift = s.toe_off_sd * z[1] + s.toe_off_stride_coupling * dev  # push-off timing (fraction of the cycle)
-        toe = min(0.72, max(0.52, s.toe_off_frac + shift))
+        d = self._strides.next()  # duration, push-off shift, shape knots, switch draws (stride_plan)
+        dur, shift = d.dur, d.shift
         rate = self.cfg.sample_rate_hz
         k0 = math.ceil(t0 * rate - 1e-9)
         k1 = math.ceil((t0 + dur) * rate - 1e-9)  # first sample of the next stride
@@ -238,7 +232,7 @@ class Simulation:
         u = (np.arange(k0, k1) / rate - t0) / dur
         np.clip(u, 0.0, _BELOW_ONE, out=u)
         # the mean curve warped at push-off plus the shape process (gait_variability.stride_angles)
-        th = stride_angles(u, self._base, self._env, self._bump, shift, self._shape.next_stride(z[2:]))
+        th = stride_angles(u, self._base, self._env, self._bump, shift, d.knots)
         th += self.learner.learned_at(u)
         # deg per cycle; only the first sample's velocity reads it
         slope = np.gradient(th, u) if n >= 2 else interp_periodic(self._dbase, u)
@@ -248,7 +242,7 @@ class Simulation:
         st.dth = (slope * (DEG / dur)).tolist()
         st.entry = np.minimum((u * K_TABLE).astype(int), K_TABLE - 1).tolist()
         st.lbin = np.minimum((u * self.cfg.learning_bins).astype(int), self.cfg.learning_bins - 1)
-        st.timeline = tl = self.switches.stride(self._r_events, t0, dur, toe)
+        st.timeline = tl = self.switches.timeline(t0, dur, d.toe, d.ev_uniform, d.ev_normal)
         st.heel = tl.heel_closed if tl.heel_closed is not None else (math.inf, math.inf)
         st.toe = tl.toe_closed if tl.toe_closed is not None else (math.inf, math.inf)
         self._events_hs.extend(st.timeline.heel_strikes)
@@ -259,22 +253,12 @@ class Simulation:
         return st
 
     def _end_stride(self, st: _Stride) -> None:
-        th = np.asarray(st.rec_th) / DEG
-        tau = np.asarray(st.rec_tau)
         m = len(st.rec_th)
-        bins = st.lbin[:m]
-        err = None
-        if self.cfg.teaching_frame == "true_phase":
-            # the simulation's own target at the true phase: not what the controller presents
-            if self._target_deg is not None and m:
-                err = interp_periodic(self._target_deg, st.u[:m]) - th
-        elif m:
-            ref = np.full(m, np.nan)
-            n_ref = min(m, len(st.rec_ref))
-            ref[:n_ref] = st.rec_ref[:n_ref]
-            if np.isfinite(ref).any():
-                err = ref - th
-        self.learner.end_stride(bins, err, tau, st.dur, th, np.asarray(st.th[:m]) * (1.0 / DEG))
+        ref = np.full(m, np.nan)
+        n_ref = min(m, len(st.rec_ref))
+        ref[:n_ref] = st.rec_ref[:n_ref]
+        teach(self.learner, self.cfg.teaching_frame, self._target_deg, st.lbin[:m], st.u[:m], np.asarray(st.rec_th),
+              np.asarray(st.rec_tau), ref, st.dur, np.asarray(st.th[:m]))
 
     def _prepare(self, k: int) -> None:
         """Make sure the stride (or standing) that holds sample k is set up."""
@@ -362,3 +346,21 @@ def pop_until(events: list[float], t: float) -> tuple[float, ...]:
     out = tuple(events[:n])
     del events[:n]
     return out
+
+
+def teach(learner: MotorLearner, frame: str, target_deg: np.ndarray | None, bins: np.ndarray, u: np.ndarray,
+          angle_rad: np.ndarray, torque: np.ndarray, ref_deg: np.ndarray, dur: float, intended_rad: np.ndarray) -> None:
+    """The person's update at the end of a stride from its m samples (bins, cycle fractions, ankle
+    angle, felt torque, θ_d presented with each command (deg, NaN: none), intended angle): the error
+    they learn from is to the world's target at the true phase, or to what the orthosis presented
+    (``teaching_frame``). Shared by Simulation and BatchSimulation, so both do the same arithmetic."""
+    th = angle_rad / DEG
+    m = th.size
+    err = None
+    if frame == "true_phase":
+        # the simulation's own target at the true phase: not what the controller presents
+        if target_deg is not None and m:
+            err = interp_periodic(target_deg, u) - th
+    elif m and np.isfinite(ref_deg).any():
+        err = ref_deg - th
+    learner.end_stride(bins, err, torque, dur, th, intended_rad * (1.0 / DEG))

@@ -1,0 +1,203 @@
+"""The strides of N simulated persons, planned together: the stride-level work of a BatchSimulation.
+
+What one Simulation does at a stride boundary (simulation.Simulation._prepare) splits in three:
+
+1. **draws** (stride_plan.StrideSource): duration, push-off shift, shape knots, foot-switch draws —
+   independent of everything; a subject's next stride is taken as soon as its current one starts.
+2. **plan**: once the stride's start is known (the end of the current one, while walking on), its
+   sample grid u, baseline angles (gait_variability.stride_angles_rows), stiffness-table entries,
+   learning bins, the learner's interpolation weights and the foot-switch timeline. These do not
+   depend on what the person has learned, so they are computed for many subjects in one set of
+   array operations, ahead (when PLAN_SHARE of the subjects wait for one, or when a stride must start
+   and its plan is missing: after a break).
+3. **start**: at the boundary, the learner's update of the stride that ended (simulation.teach) and
+   the learned deviation added to the planned angles, for all subjects whose stride turns over at
+   that sample at once.
+
+Every step does, per subject, the floating-point operations Simulation does, in the same order; the
+random streams are consumed in the same order. Subject j of a batch is thus bit-identical to its own
+Simulation (tests/orthosis_sim/test_sim_batch.py).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from .gait_variability import stride_angles_rows
+from .normative_gait import interp_periodic
+from .simulation import _BELOW_ONE, _TWO_PI, DEG, K_TABLE, Simulation, teach
+from .stride_plan import StrideDraw
+
+__all__ = ["BatchStrides", "PLAN_SHARE"]
+
+#: plan the waiting subjects' next strides once this share of the batch waits (amortises the
+#: array operations over many subjects, well before the first of them needs its plan)
+PLAN_SHARE = 0.25
+_NEVER = np.iinfo(np.int64).max
+
+
+class BatchStrides:
+    """Per-stride state of N subjects as (N, L) arrays: the current stride (what the per-sample
+    loop reads), its records, and the planned next stride."""
+
+    def __init__(self, sims: Sequence[Simulation], L: int) -> None:
+        n = len(sims)
+        self.sims = list(sims)
+        cfg = sims[0].cfg
+        self.n, self.L = n, L
+        self._rate = cfg.sample_rate_hz
+        self._bins = cfg.learning_bins
+        self._frame = cfg.teaching_frame
+        # current stride, as the per-sample loop reads it
+        self.th = np.zeros((n, L))                           # intended angle (rad)
+        self.entry = np.full((n, L), K_TABLE, dtype=np.intp)  # stiffness-table entry
+        self.phase = np.zeros((n, L))                        # true phase (rad)
+        self.switch = np.full((n, 4), math.inf)             # heel close/open, toe close/open
+        self.dth0 = np.zeros(n)                              # intended slope at a stride's first sample (rad/s)
+        self.k0 = np.zeros(n, dtype=np.int64)
+        self.end = np.full(n, _NEVER, dtype=np.int64)       # first sample after the current stride
+        self.in_stride = np.zeros(n, dtype=bool)
+        self.stand_th = np.array([s._stand_th for s in sims])
+        self.rec_th = np.zeros((n, L))                       # ankle angle of each sample (rad)
+        self.rec_tau = np.zeros((n, L))                      # plant torque of each sample
+        self.rec_ref = np.full((n, L), math.nan)             # θ_d presented with its command (deg, NaN: none)
+        self._u = np.zeros((n, L))
+        self._lbin = np.zeros((n, L), dtype=np.intp)
+        self._t0 = np.zeros(n)
+        self._dur = np.zeros(n)
+        self._stand_since = np.zeros(n)
+        # the planned next stride
+        self._draw: list[StrideDraw | None] = [None] * n
+        self._next_t0 = np.full(n, math.nan)                 # its start (NaN: no draw taken yet)
+        self._planned = np.zeros(n, dtype=bool)              # its grid is planned for _next_t0
+        self._waiting: list[int] = []                        # drawn, not planned
+        self._p = {name: np.zeros((n, L)) for name in ("base", "u", "phase", "w0", "w1")}
+        self._pi = {name: np.zeros((n, L), dtype=np.intp) for name in ("entry", "lbin", "i0", "i1")}
+        self._p_k0 = np.zeros(n, dtype=np.int64)
+        self._p_n = np.zeros(n, dtype=np.int64)
+        self._timeline: list = [None] * n
+        grids = [(s._base, s._env, s._bump) for s in sims]
+        self._grids = tuple(np.stack([g[i] for g in grids]) for i in range(3))
+        self._dbase = [s._dbase for s in sims]
+        self._share = max(1, int(PLAN_SHARE * n))
+
+    def turn_over(self, k: int, need: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+        """Sample k: end the strides of the subjects in ``need`` that are over (learning), start the
+        next where walking is wanted (or a first one for those standing), or let them stand.
+        Returns the subjects whose stride started (their event lists changed)."""
+        t = k / self._rate
+        starts: list[int] = []
+        t0s: list[float] = []
+        for j in need.tolist():
+            sim = self.sims[j]
+            if self.in_stride[j]:
+                m = k - int(self.k0[j])
+                teach(sim.learner, self._frame, sim._target_deg, self._lbin[j, :m], self._u[j, :m], self.rec_th[j, :m],
+                      self.rec_tau[j, :m], self.rec_ref[j, :m], float(self._dur[j]), self.th[j, :m])
+                end = float(self._t0[j] + self._dur[j])
+                if wanted[j]:
+                    starts.append(j)
+                    t0s.append(end)
+                    continue
+                self.in_stride[j] = False
+                self.end[j] = _NEVER
+                self._stand_since[j] = end
+                self.stand_th[j] = sim._standing_angle()
+            else:  # standing, and walking is wanted: rest, then a stride from now
+                sim.learner.rest(t - float(self._stand_since[j]))
+                starts.append(j)
+                t0s.append(t)
+        if starts:
+            self._start(k, np.array(starts), t0s)
+        if len(self._waiting) >= self._share:
+            self._plan(self._waiting)
+        return np.array(starts, dtype=np.intp)
+
+    def _start(self, k: int, js: np.ndarray, t0s: list[float]) -> None:
+        missing = []
+        for j, t0 in zip(js.tolist(), t0s):
+            if not (self._planned[j] and self._next_t0[j] == t0):  # not planned, or for another start
+                if self._draw[j] is None:  # the first stride
+                    self._draw[j] = self.sims[j]._strides.next()
+                self._next_t0[j] = t0
+                missing.append(j)
+        if missing:  # the plans not made ahead (the first stride, after a break), with those waiting
+            self._plan(sorted(set(missing).union(self._waiting)))
+        n = self._p_n[js]
+        if (n < 1).any() or (self._p_k0[js] > k).any():
+            raise RuntimeError(f"a stride of subjects {js.tolist()} does not hold sample {k} (stride time too short)")
+        # the learned deviation, fixed at the stride's start (Simulation._new_stride: th += learner.learned_at(u))
+        x = np.stack([self.sims[j].learner.learned_deg for j in js.tolist()]).ravel()
+        off = (np.arange(js.size) * self._bins)[:, None]
+        p, pi = self._p, self._pi
+        th = p["base"][js] + (x[pi["i0"][js] + off] * p["w0"][js] + x[pi["i1"][js] + off] * p["w1"][js])
+        self.th[js] = th * DEG
+        self.entry[js] = pi["entry"][js]
+        self.phase[js] = p["phase"][js]
+        self._lbin[js] = pi["lbin"][js]
+        self._u[js] = p["u"][js]
+        self.rec_ref[js] = math.nan
+        self.k0[js] = self._p_k0[js]
+        self.end[js] = self._p_k0[js] + n
+        self.in_stride[js] = True
+        for r, j in enumerate(js.tolist()):
+            d = self._draw[j]
+            self._t0[j] = t0 = self._next_t0[j]
+            self._dur[j] = d.dur
+            if self.k0[j] == 0:  # only the very first sample reads the intended slope (Simulation._measure)
+                self.dth0[j] = self._first_slope(j, th[r, : n[r]], p["u"][j, : n[r]], d.dur)
+            tl = self._timeline[j]
+            self.switch[j] = (*(tl.heel_closed or (math.inf, math.inf)), *(tl.toe_closed or (math.inf, math.inf)))
+            sim = self.sims[j]
+            sim._events_hs.extend(tl.heel_strikes)
+            sim._events_to.extend(tl.toe_offs)
+            sim._events_hs.sort()
+            sim._events_to.sort()
+            # the next stride's draws now; its plan when enough subjects wait for one
+            self._draw[j] = sim._strides.next()
+            self._next_t0[j] = t0 + d.dur
+            self._planned[j] = False
+            self._waiting.append(j)
+
+    def _first_slope(self, j: int, th: np.ndarray, u: np.ndarray, dur: float) -> float:
+        """Simulation._new_stride's slope of the intended angle at the stride's first sample (rad/s)."""
+        slope = np.gradient(th, u) if th.size >= 2 else interp_periodic(self._dbase[j], u)
+        return float((slope * (DEG / dur))[0])
+
+    def _plan(self, rows: list[int]) -> None:
+        """Plan the next stride of these subjects (their draw taken, their start _next_t0 known):
+        Simulation._new_stride's grid, baseline angles and lookups, as (P, L) array operations."""
+        if not rows:
+            return
+        R = np.array(rows, dtype=np.intp)
+        draws = [self._draw[j] for j in rows]
+        t0 = self._next_t0[R]
+        dur = np.array([d.dur for d in draws])
+        rate = self._rate
+        k0 = np.ceil(t0 * rate - 1e-9).astype(np.int64)
+        k1 = np.ceil((t0 + dur) * rate - 1e-9).astype(np.int64)  # first sample of the next stride
+        n = np.maximum(0, k1 - k0)
+        if (n > self.L).any():
+            raise RuntimeError(f"a stride of {int(n.max())} samples exceeds the batch buffer ({self.L})")
+        u = ((k0[:, None] + np.arange(self.L)) / rate - t0[:, None]) / dur[:, None]
+        np.clip(u, 0.0, _BELOW_ONE, out=u)
+        base, env, bump = (g[R] for g in self._grids)
+        p, pi = self._p, self._pi
+        p["base"][R] = stride_angles_rows(u, base, env, bump, np.array([d.shift for d in draws]),
+                                          np.stack([d.knots for d in draws]))
+        i0, i1, w0, w1 = self.sims[rows[0]].learner.interp_weights(u)
+        pi["i0"][R], pi["i1"][R], p["w0"][R], p["w1"][R] = i0, i1, w0, w1
+        p["u"][R] = u
+        p["phase"][R] = _TWO_PI * u
+        pi["entry"][R] = np.minimum((u * K_TABLE).astype(int), K_TABLE - 1)
+        pi["lbin"][R] = np.minimum((u * self._bins).astype(int), self._bins - 1)
+        self._p_k0[R] = k0
+        self._p_n[R] = n
+        for j, d, a in zip(rows, draws, t0.tolist()):
+            self._timeline[j] = self.sims[j].switches.timeline(a, d.dur, d.toe, d.ev_uniform, d.ev_normal)
+        self._planned[R] = True
+        waiting = set(rows)
+        self._waiting = [j for j in self._waiting if j not in waiting]
