@@ -74,6 +74,8 @@ class BatchSimulation:
         longest = max(s.stride_time_s for s in subjects) * (1 + 10 * max(s.stride_time_cv for s in subjects) + 0.05)
         self._L = int(math.ceil(longest * cfg.sample_rate_hz)) + 4
         self.strides = BatchStrides(self.sims, self._L)
+        self._row0 = self._ar * self._L
+        self._idx = self._row0
         self._wanted = np.ones(n, dtype=bool)
         self._rows = np.array([s.plant._rows for s in self.sims])  # (n, K+1, 24)
         self._z = np.zeros((n, 4))
@@ -117,18 +119,17 @@ class BatchSimulation:
         """Hold each subject's command for one sample period; returns the next samples.
 
         ``reference_rad``: the θ_d each command presents (rad, NaN: none), as Simulation.step's."""
-        tau = np.broadcast_to(np.asarray(torque_command_nm, dtype=float), (self.n,))
+        tau = np.asarray(torque_command_nm, dtype=float)
+        if tau.shape != (self.n,):
+            tau = np.broadcast_to(tau, (self.n,))
         if not np.isfinite(tau).all():
             raise ValueError(f"step: torque commands must be finite, got {tau[~np.isfinite(tau)][:3]}")
-        tau = np.clip(tau, -self.cfg.torque_limit_nm, self.cfg.torque_limit_nm)  # as Simulation.step: saturation
+        lim = self.cfg.torque_limit_nm
+        tau = np.minimum(np.maximum(tau, -lim), lim)  # as Simulation.step: the motor saturates
         self.sample()
-        if reference_rad is not None:
-            st = self.strides
+        if reference_rad is not None:  # (a standing subject's goes to its row's first slot, unread)
             ref = np.asarray(reference_rad, dtype=float) / DEG
-            ins = st.in_stride
-            i = np.where(ins, self.k - st.k0, 0)
-            ref = np.where(np.isfinite(ref), ref, math.nan)
-            st.rec_ref[self._ar, i] = np.where(ins, ref, st.rec_ref[self._ar, i])
+            self.strides.rec_ref.put(self._idx, np.where(np.isfinite(ref), ref, math.nan))
         r = self._rows[self._ar, self._entry].reshape(self.n, 4, 6)
         x = np.concatenate([self._z, tau[:, None], self._motor[:, None]], axis=1)  # e, de, t, dt, tau, u1
         p = r * x[:, None, :]
@@ -168,15 +169,16 @@ class BatchSimulation:
             for j in st.turn_over(k, need, self._wanted).tolist():
                 self._sync_events(j)
         ins = st.in_stride
-        ar = self._ar
-        i = np.where(ins, k - st.k0, 0)
-        th_int = np.where(ins, st.th[ar, i], st.stand_th)
-        self._entry = np.where(ins, st.entry[ar, i], K_TABLE)
-        phase = np.where(ins, st.phase[ar, i], 0.0)
+        # flat index of each subject's sample in its stride row; standing: the row's first slot,
+        # where what is recorded is overwritten before the next stride reads it
+        self._idx = idx = self._row0 + np.where(ins, k - st.k0, 0)
+        th_int = np.where(ins, st.th.take(idx), st.stand_th)
+        self._entry = np.where(ins, st.entry.take(idx), K_TABLE)
+        phase = np.where(ins, st.phase.take(idx), 0.0)
         z = self._z
         theta = th_int + z[:, 0]
-        st.rec_th[ar, i] = np.where(ins, theta, st.rec_th[ar, i])
-        st.rec_tau[ar, i] = np.where(ins, z[:, 2], st.rec_tau[ar, i])
+        st.rec_th.put(idx, theta)
+        st.rec_tau.put(idx, z[:, 2])
         sw = st.switch
         heel = np.where(ins, (sw[:, 0] <= t) & (t < sw[:, 1]), True)
         toe = np.where(ins, (sw[:, 2] <= t) & (t < sw[:, 3]), True)

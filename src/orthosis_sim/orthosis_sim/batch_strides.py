@@ -37,6 +37,7 @@ __all__ = ["BatchStrides", "PLAN_SHARE"]
 #: array operations over many subjects, well before the first of them needs its plan)
 PLAN_SHARE = 0.25
 _NEVER = np.iinfo(np.int64).max
+_OPEN = (math.inf, math.inf)  # a switch that never closes (its contact missed)
 
 
 class BatchStrides:
@@ -74,8 +75,9 @@ class BatchStrides:
         self._next_t0 = np.full(n, math.nan)                 # its start (NaN: no draw taken yet)
         self._planned = np.zeros(n, dtype=bool)              # its grid is planned for _next_t0
         self._waiting: list[int] = []                        # drawn, not planned
-        self._p = {name: np.zeros((n, L)) for name in ("base", "u", "phase", "w0", "w1")}
-        self._pi = {name: np.zeros((n, L), dtype=np.intp) for name in ("entry", "lbin", "i0", "i1")}
+        self._pf = np.zeros((n, 5, L))                      # planned: baseline angle, u, phase, w0, w1
+        self._pint = np.zeros((n, 4, L), dtype=np.intp)     # planned: entry, learning bin, i0, i1
+        self._p_switch = np.full((n, 4), math.inf)
         self._p_k0 = np.zeros(n, dtype=np.int64)
         self._p_n = np.zeros(n, dtype=np.int64)
         self._timeline: list = [None] * n
@@ -132,35 +134,36 @@ class BatchStrides:
         # the learned deviation, fixed at the stride's start (Simulation._new_stride: th += learner.learned_at(u))
         x = np.stack([self.sims[j].learner.learned_deg for j in js.tolist()]).ravel()
         off = (np.arange(js.size) * self._bins)[:, None]
-        p, pi = self._p, self._pi
-        th = p["base"][js] + (x[pi["i0"][js] + off] * p["w0"][js] + x[pi["i1"][js] + off] * p["w1"][js])
+        pf, pint = self._pf[js], self._pint[js]
+        th = pf[:, 0] + (x[pint[:, 2] + off] * pf[:, 3] + x[pint[:, 3] + off] * pf[:, 4])
         self.th[js] = th * DEG
-        self.entry[js] = pi["entry"][js]
-        self.phase[js] = p["phase"][js]
-        self._lbin[js] = pi["lbin"][js]
-        self._u[js] = p["u"][js]
+        self.entry[js] = pint[:, 0]
+        self._lbin[js] = pint[:, 1]
+        self._u[js] = pf[:, 1]
+        self.phase[js] = pf[:, 2]
         self.rec_ref[js] = math.nan
-        self.k0[js] = self._p_k0[js]
-        self.end[js] = self._p_k0[js] + n
+        self.switch[js] = self._p_switch[js]
+        self.k0[js] = k0 = self._p_k0[js]
+        self.end[js] = k0 + n
         self.in_stride[js] = True
-        for r, j in enumerate(js.tolist()):
-            d = self._draw[j]
-            self._t0[j] = t0 = self._next_t0[j]
-            self._dur[j] = d.dur
-            if self.k0[j] == 0:  # only the very first sample reads the intended slope (Simulation._measure)
-                self.dth0[j] = self._first_slope(j, th[r, : n[r]], p["u"][j, : n[r]], d.dur)
+        draws = [self._draw[j] for j in js.tolist()]
+        dur = np.array([d.dur for d in draws])
+        self._t0[js] = t0 = self._next_t0[js]
+        self._dur[js] = dur
+        self._next_t0[js] = t0 + dur  # the next stride's start, while walking on
+        self._planned[js] = False
+        if k == 0:  # only the very first sample reads the intended slope (Simulation._measure)
+            for r, j in enumerate(js.tolist()):
+                self.dth0[j] = self._first_slope(j, th[r, : n[r]], pf[r, 1, : n[r]], draws[r].dur)
+        for j in js.tolist():
             tl = self._timeline[j]
-            self.switch[j] = (*(tl.heel_closed or (math.inf, math.inf)), *(tl.toe_closed or (math.inf, math.inf)))
             sim = self.sims[j]
             sim._events_hs.extend(tl.heel_strikes)
             sim._events_to.extend(tl.toe_offs)
             sim._events_hs.sort()
             sim._events_to.sort()
-            # the next stride's draws now; its plan when enough subjects wait for one
-            self._draw[j] = sim._strides.next()
-            self._next_t0[j] = t0 + d.dur
-            self._planned[j] = False
-            self._waiting.append(j)
+            self._draw[j] = sim._strides.next()  # the next stride's draws now; its plan when enough wait
+        self._waiting.extend(js.tolist())
 
     def _first_slope(self, j: int, th: np.ndarray, u: np.ndarray, dur: float) -> float:
         """Simulation._new_stride's slope of the intended angle at the stride's first sample (rad/s)."""
@@ -185,19 +188,22 @@ class BatchStrides:
         u = ((k0[:, None] + np.arange(self.L)) / rate - t0[:, None]) / dur[:, None]
         np.clip(u, 0.0, _BELOW_ONE, out=u)
         base, env, bump = (g[R] for g in self._grids)
-        p, pi = self._p, self._pi
-        p["base"][R] = stride_angles_rows(u, base, env, bump, np.array([d.shift for d in draws]),
-                                          np.stack([d.knots for d in draws]))
-        i0, i1, w0, w1 = self.sims[rows[0]].learner.interp_weights(u)
-        pi["i0"][R], pi["i1"][R], p["w0"][R], p["w1"][R] = i0, i1, w0, w1
-        p["u"][R] = u
-        p["phase"][R] = _TWO_PI * u
-        pi["entry"][R] = np.minimum((u * K_TABLE).astype(int), K_TABLE - 1)
-        pi["lbin"][R] = np.minimum((u * self._bins).astype(int), self._bins - 1)
+        pf = np.empty((R.size, 5, self.L))
+        pf[:, 0] = stride_angles_rows(u, base, env, bump, np.array([d.shift for d in draws]),
+                                      np.stack([d.knots for d in draws]))
+        pint = np.empty((R.size, 4, self.L), dtype=np.intp)
+        pint[:, 2], pint[:, 3], pf[:, 3], pf[:, 4] = self.sims[rows[0]].learner.interp_weights(u)
+        pf[:, 1] = u
+        pf[:, 2] = _TWO_PI * u
+        pint[:, 0] = np.minimum((u * K_TABLE).astype(int), K_TABLE - 1)
+        pint[:, 1] = np.minimum((u * self._bins).astype(int), self._bins - 1)
+        self._pf[R] = pf
+        self._pint[R] = pint
         self._p_k0[R] = k0
         self._p_n[R] = n
         for j, d, a in zip(rows, draws, t0.tolist()):
-            self._timeline[j] = self.sims[j].switches.timeline(a, d.dur, d.toe, d.ev_uniform, d.ev_normal)
+            self._timeline[j] = tl = self.sims[j].switches.timeline(a, d.dur, d.toe, d.ev_uniform, d.ev_normal)
+            self._p_switch[j] = (*(tl.heel_closed or _OPEN), *(tl.toe_closed or _OPEN))
         self._planned[R] = True
         waiting = set(rows)
         self._waiting = [j for j in self._waiting if j not in waiting]

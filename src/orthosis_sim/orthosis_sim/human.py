@@ -57,7 +57,7 @@ class MotorLearner:
         self.knowledge = np.zeros(self.bins)
         self._m = np.zeros((2, self.bins))
         self._onehot = np.eye(self.bins)
-        self._prev: tuple[np.ndarray, np.ndarray] | None = None  # previous stride's bin means (θ, θ_int)
+        self._prev: np.ndarray | None = None  # previous stride's bin means (θ, θ_int)
 
     @property
     def learned_deg(self) -> np.ndarray:
@@ -88,9 +88,9 @@ class MotorLearner:
         outcome (Emken et al. 2007's greedy error-and-effort gradient with the robot in the loop).
         """
         sxx, sxy = self._m
-        with np.errstate(invalid="ignore", divide="ignore"):
-            a = np.where(sxx > 1e-6, sxy / sxx, 1.0)
-        return np.clip(a, 0.0, 1.0)
+        a = np.ones(self.bins)
+        np.divide(sxy, sxx, out=a, where=sxx > 1e-6)
+        return np.clip(a, 0.0, 1.0, out=a)
 
     def end_stride(
         self,
@@ -111,12 +111,9 @@ class MotorLearner:
         s = self.subject
         sums = self._bin_sums(bin_idx, error_deg, torque_nm, angle_deg, intended_deg)
         cnt = sums[0]
-        seen = cnt > 0
-        inv = 1.0 / np.maximum(cnt, 1.0)
-        tau_mean = sums[1] * inv
-        th = np.where(seen, sums[2] * inv, np.nan)
-        ti = np.where(seen, sums[3] * inv, np.nan)
-        self._track_response(th, ti)
+        means = sums[1:4] * (1.0 / np.maximum(cnt, 1.0))  # bin means of τ, θ, θ_int
+        tau_mean = means[0]
+        self._track_response(np.where(cnt > 0, means[1:], np.nan))  # θ, θ_int (NaN: bin not seen)
         alpha = self.authority()
         # knowledge of the target: grows toward α while the torque is perceptible, decays with T_κ
         perceptible = 1.0 - np.exp(-((tau_mean / s.torque_perception_nm) ** 2))
@@ -153,18 +150,18 @@ class MotorLearner:
             w[5] = taught
         return w @ self._onehot[bin_idx]
 
-    def _track_response(self, th: np.ndarray, ti: np.ndarray) -> None:
-        """Authority's moments: the closed-loop response of the ankle (bin means θ) to the person's
-        own stride-to-stride change of intent (θ_int), with a memory of field_memory_strides."""
+    def _track_response(self, means: np.ndarray) -> None:
+        """Authority's moments: the closed-loop response of the ankle (bin means θ, ``means[0]``) to
+        the person's own stride-to-stride change of intent (θ_int, ``means[1]``), with a memory of
+        field_memory_strides."""
         lam = math.exp(-1.0 / self.subject.field_memory_strides)
         if self._prev is not None:
-            dx = ti - self._prev[1]
-            dy = th - self._prev[0]
-            ok = np.isfinite(dx) & np.isfinite(dy)
+            d = means - self._prev  # Δθ, Δθ_int
+            fin = np.isfinite(d)
+            ok = fin[0] & fin[1]
             self._m *= np.where(ok, lam, 1.0)
-            self._m[0] += np.where(ok, dx * dx, 0.0)
-            self._m[1] += np.where(ok, dx * dy, 0.0)
-        self._prev = (th, ti)
+            self._m += np.where(ok, d[1] * d[::-1], 0.0)  # Δx² and ΔxΔy, x = θ_int, y = θ
+        self._prev = means
 
     def rest(self, seconds: float) -> None:
         """Decay during a break (treadmill off): per second, not per stride."""
