@@ -28,7 +28,8 @@ import numpy as np
 
 from .gait_variability import stride_angles_rows
 from .normative_gait import interp_periodic
-from .simulation import _BELOW_ONE, _TWO_PI, DEG, K_TABLE, Simulation, teach
+from .human import learn_strides
+from .simulation import _BELOW_ONE, _TWO_PI, DEG, K_TABLE, Simulation, teaching_error
 from .stride_plan import StrideDraw
 
 __all__ = ["BatchStrides", "PLAN_SHARE"]
@@ -67,9 +68,9 @@ class BatchStrides:
         self.rec_ref = np.full((n, L), math.nan)             # θ_d presented with its command (deg, NaN: none)
         self._u = np.zeros((n, L))
         self._lbin = np.zeros((n, L), dtype=np.intp)
-        self._t0 = np.zeros(n)
-        self._dur = np.zeros(n)
-        self._stand_since = np.zeros(n)
+        self._t0 = [0.0] * n                                 # the current stride's start (s) and duration
+        self._dur = [0.0] * n
+        self._stand_since = [0.0] * n
         # the planned next stride
         self._draw: list[StrideDraw | None] = [None] * n
         self._next_t0 = np.full(n, math.nan)                 # its start (NaN: no draw taken yet)
@@ -93,13 +94,13 @@ class BatchStrides:
         t = k / self._rate
         starts: list[int] = []
         t0s: list[float] = []
+        ending = [j for j in need.tolist() if self.in_stride[j]]
+        if ending:
+            self._learn(k, ending)
         for j in need.tolist():
             sim = self.sims[j]
             if self.in_stride[j]:
-                m = k - int(self.k0[j])
-                teach(sim.learner, self._frame, sim._target_deg, self._lbin[j, :m], self._u[j, :m], self.rec_th[j, :m],
-                      self.rec_tau[j, :m], self.rec_ref[j, :m], float(self._dur[j]), self.th[j, :m])
-                end = float(self._t0[j] + self._dur[j])
+                end = self._t0[j] + self._dur[j]
                 if wanted[j]:
                     starts.append(j)
                     t0s.append(end)
@@ -109,7 +110,7 @@ class BatchStrides:
                 self._stand_since[j] = end
                 self.stand_th[j] = sim._standing_angle()
             else:  # standing, and walking is wanted: rest, then a stride from now
-                sim.learner.rest(t - float(self._stand_since[j]))
+                sim.learner.rest(t - self._stand_since[j])
                 starts.append(j)
                 t0s.append(t)
         if starts:
@@ -117,6 +118,20 @@ class BatchStrides:
         if len(self._waiting) >= self._share:
             self._plan(self._waiting)
         return np.array(starts, dtype=np.intp)
+
+    def _learn(self, k: int, ending: list[int]) -> None:
+        """The learners' update for the strides that ended at sample k, all at once (human.learn_strides)."""
+        sums, taught, durs = [], [], []
+        for j in ending:
+            sim = self.sims[j]
+            m = k - int(self.k0[j])
+            th, err = teaching_error(self._frame, sim._target_deg, self._u[j, :m], self.rec_th[j, :m],
+                                     self.rec_ref[j, :m])
+            sums.append(sim.learner._bin_sums(self._lbin[j, :m], err, self.rec_tau[j, :m], th,
+                                              self.th[j, :m] * (1.0 / DEG)))
+            taught.append(err is not None)
+            durs.append(self._dur[j])
+        learn_strides([self.sims[j].learner for j in ending], np.stack(sums), taught, durs)
 
     def _start(self, k: int, js: np.ndarray, t0s: list[float]) -> None:
         missing = []
@@ -128,42 +143,44 @@ class BatchStrides:
                 missing.append(j)
         if missing:  # the plans not made ahead (the first stride, after a break), with those waiting
             self._plan(sorted(set(missing).union(self._waiting)))
-        n = self._p_n[js]
-        if (n < 1).any() or (self._p_k0[js] > k).any():
-            raise RuntimeError(f"a stride of subjects {js.tolist()} does not hold sample {k} (stride time too short)")
-        # the learned deviation, fixed at the stride's start (Simulation._new_stride: th += learner.learned_at(u))
-        x = np.stack([self.sims[j].learner.learned_deg for j in js.tolist()]).ravel()
-        off = (np.arange(js.size) * self._bins)[:, None]
-        pf, pint = self._pf[js], self._pint[js]
-        th = pf[:, 0] + (x[pint[:, 2] + off] * pf[:, 3] + x[pint[:, 3] + off] * pf[:, 4])
-        self.th[js] = th * DEG
-        self.entry[js] = pint[:, 0]
-        self._lbin[js] = pint[:, 1]
-        self._u[js] = pf[:, 1]
-        self.phase[js] = pf[:, 2]
-        self.rec_ref[js] = math.nan
-        self.switch[js] = self._p_switch[js]
-        self.k0[js] = k0 = self._p_k0[js]
-        self.end[js] = k0 + n
-        self.in_stride[js] = True
-        draws = [self._draw[j] for j in js.tolist()]
-        dur = np.array([d.dur for d in draws])
-        self._t0[js] = t0 = self._next_t0[js]
-        self._dur[js] = dur
-        self._next_t0[js] = t0 + dur  # the next stride's start, while walking on
-        self._planned[js] = False
-        if k == 0:  # only the very first sample reads the intended slope (Simulation._measure)
-            for r, j in enumerate(js.tolist()):
-                self.dth0[j] = self._first_slope(j, th[r, : n[r]], pf[r, 1, : n[r]], draws[r].dur)
-        for j in js.tolist():
-            tl = self._timeline[j]
-            sim = self.sims[j]
-            sim._events_hs.extend(tl.heel_strikes)
-            sim._events_to.extend(tl.toe_offs)
-            sim._events_hs.sort()
-            sim._events_to.sort()
-            self._draw[j] = sim._strides.next()  # the next stride's draws now; its plan when enough wait
+        for j in js.tolist():  # row by row: a handful of subjects a sample, where basic indexing is cheapest
+            self._begin(j, k)
         self._waiting.extend(js.tolist())
+
+    def _begin(self, j: int, k: int) -> None:
+        """Subject j's planned stride becomes its current one at sample k."""
+        n, k0 = int(self._p_n[j]), int(self._p_k0[j])
+        if n < 1 or k0 > k:
+            raise RuntimeError(f"subject {j}'s stride does not hold sample {k} (stride time too short)")
+        pf, pint = self._pf[j], self._pint[j]
+        # the learned deviation, fixed at the stride's start (Simulation._new_stride: th += learner.learned_at(u))
+        sim = self.sims[j]
+        x = sim.learner.learned_deg
+        th = pf[0] + (x[pint[2]] * pf[3] + x[pint[3]] * pf[4])
+        self.th[j] = th * DEG
+        self.entry[j] = pint[0]
+        self._lbin[j] = pint[1]
+        self._u[j] = pf[1]
+        self.phase[j] = pf[2]
+        self.rec_ref[j] = math.nan
+        self.switch[j] = self._p_switch[j]
+        self.k0[j] = k0
+        self.end[j] = k0 + n
+        self.in_stride[j] = True
+        d = self._draw[j]
+        t0 = float(self._next_t0[j])
+        self._t0[j] = t0
+        self._dur[j] = d.dur
+        self._next_t0[j] = t0 + d.dur  # the next stride's start, while walking on
+        self._planned[j] = False
+        if k0 == 0:  # only the very first sample reads the intended slope (Simulation._measure)
+            self.dth0[j] = self._first_slope(j, th[:n], pf[1, :n], d.dur)
+        tl = self._timeline[j]
+        sim._events_hs.extend(tl.heel_strikes)
+        sim._events_to.extend(tl.toe_offs)
+        sim._events_hs.sort()
+        sim._events_to.sort()
+        self._draw[j] = sim._strides.next()  # the next stride's draws now; its plan when enough wait
 
     def _first_slope(self, j: int, th: np.ndarray, u: np.ndarray, dur: float) -> float:
         """Simulation._new_stride's slope of the intended angle at the stride's first sample (rad/s)."""

@@ -26,13 +26,14 @@ No rclpy here; everything is deterministic given the arrays passed in.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .subject import Subject
 
-__all__ = ["Subject", "MotorLearner"]
+__all__ = ["Subject", "MotorLearner", "learn_strides"]
 
 
 @dataclass
@@ -87,10 +88,7 @@ class MotorLearner:
         person's own changes by K_h/(K_h + k_r): α → 0 — the person's effort barely changes the
         outcome (Emken et al. 2007's greedy error-and-effort gradient with the robot in the loop).
         """
-        sxx, sxy = self._m
-        a = np.ones(self.bins)
-        np.divide(sxy, sxx, out=a, where=sxx > 1e-6)
-        return np.clip(a, 0.0, 1.0, out=a)
+        return _authority(self._m)
 
     def end_stride(
         self,
@@ -108,30 +106,8 @@ class MotorLearner:
         Order (docs/person_model.md): authority α → knowledge κ → two-state update. With no target
         known to the world (error None) nothing is taught; retention still applies.
         """
-        s = self.subject
         sums = self._bin_sums(bin_idx, error_deg, torque_nm, angle_deg, intended_deg)
-        cnt = sums[0]
-        means = sums[1:4] * (1.0 / np.maximum(cnt, 1.0))  # bin means of τ, θ, θ_int
-        tau_mean = means[0]
-        self._track_response(np.where(cnt > 0, means[1:], np.nan))  # θ, θ_int (NaN: bin not seen)
-        alpha = self.authority()
-        # knowledge of the target: grows toward α while the torque is perceptible, decays with T_κ
-        perceptible = 1.0 - np.exp(-((tau_mean / s.torque_perception_nm) ** 2))
-        k = self.knowledge
-        k += s.knowledge_rate * perceptible * (alpha - k)
-        k *= math.exp(-stride_s / s.knowledge_tau_s)
-        np.clip(k, 0.0, 1.0, out=k)
-        # two-state adaptation (Smith 2006) on the knowledge-weighted error
-        if error_deg is not None:
-            e_bar = sums[4] / np.maximum(sums[5], 1.0)
-            u = k * alpha * e_bar  # greedy gradient of e² + λx² w.r.t. x: ∂e/∂x = −α (Emken 2007)
-        else:
-            u = 0.0
-        # slacking: where the orthosis is felt doing the work, the person's own contribution is
-        # dropped at slack_rate per stride (Reinkensmeyer et al. 2009; the effort term of Emken 2007)
-        keep = 1.0 - s.slack_rate * perceptible
-        self.x_fast = (s.a_fast * keep) * self.x_fast + s.b_fast * u
-        self.x_slow = (s.a_slow * keep) * self.x_slow + s.b_slow * u
+        learn_strides([self], sums[None], [error_deg is not None], [stride_s])
 
     def _bin_sums(self, bin_idx: np.ndarray, error_deg: np.ndarray | None, torque_nm: np.ndarray,
                   angle_deg: np.ndarray, intended_deg: np.ndarray) -> np.ndarray:
@@ -150,19 +126,6 @@ class MotorLearner:
             w[5] = taught
         return w @ self._onehot[bin_idx]
 
-    def _track_response(self, means: np.ndarray) -> None:
-        """Authority's moments: the closed-loop response of the ankle (bin means θ, ``means[0]``) to
-        the person's own stride-to-stride change of intent (θ_int, ``means[1]``), with a memory of
-        field_memory_strides."""
-        lam = math.exp(-1.0 / self.subject.field_memory_strides)
-        if self._prev is not None:
-            d = means - self._prev  # Δθ, Δθ_int
-            fin = np.isfinite(d)
-            ok = fin[0] & fin[1]
-            self._m *= np.where(ok, lam, 1.0)
-            self._m += np.where(ok, d[1] * d[::-1], 0.0)  # Δx² and ΔxΔy, x = θ_int, y = θ
-        self._prev = means
-
     def rest(self, seconds: float) -> None:
         """Decay during a break (treadmill off): per second, not per stride."""
         if seconds <= 0:
@@ -171,3 +134,62 @@ class MotorLearner:
         self.x_fast *= math.exp(-seconds / s.tau_fast_rest_s)
         self.x_slow *= math.exp(-seconds / s.tau_slow_rest_s)
         self.knowledge *= math.exp(-seconds / s.knowledge_tau_s)
+
+
+def _authority(m: np.ndarray) -> np.ndarray:
+    """α from the moments m[..., 0, :] = ΣΔx², m[..., 1, :] = ΣΔxΔy (MotorLearner.authority)."""
+    sxx, sxy = m[..., 0, :], m[..., 1, :]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a = np.where(sxx > 1e-6, sxy / sxx, 1.0)
+    return np.clip(a, 0.0, 1.0, out=a)
+
+
+def _rows(arrays: list[np.ndarray]) -> np.ndarray:
+    return arrays[0][None] if len(arrays) == 1 else np.stack(arrays)
+
+
+def learn_strides(learners: Sequence[MotorLearner], sums: np.ndarray, taught: Sequence[bool],
+                  stride_s: Sequence[float]) -> None:
+    """MotorLearner.end_stride's update of several learners at once, row r for learners[r], from
+    the stride's bin sums of (1, τ, θ, θ_int, e, taught) (MotorLearner._bin_sums); ``taught[r]``:
+    an error was given. Element by element the operations of one learner, so the same bits.
+
+    Order (docs/person_model.md): authority α → knowledge κ → two-state update.
+    """
+    subj = [lr.subject for lr in learners]
+    c = np.array([(s.torque_perception_nm, s.knowledge_rate, s.slack_rate, s.a_fast, s.b_fast, s.a_slow, s.b_slow,
+                   math.exp(-1.0 / s.field_memory_strides), math.exp(-t / s.knowledge_tau_s))
+                  for s, t in zip(subj, stride_s)]).T[:, :, None]  # (9, rows, 1)
+    cnt = sums[:, 0]
+    means = sums[:, 1:4] * (1.0 / np.maximum(cnt, 1.0))[:, None]  # bin means of τ, θ, θ_int
+    tau_mean = means[:, 0]
+    cur = np.where((cnt > 0)[:, None], means[:, 1:], np.nan)  # θ, θ_int (NaN: bin not seen)
+    # authority's moments: the ankle's response (θ) to the person's own change of intent (θ_int)
+    # between consecutive strides, with a memory of field_memory_strides
+    m = _rows([lr._m for lr in learners]).copy()
+    had = [lr._prev is not None for lr in learners]
+    if any(had):
+        d = cur - _rows([lr._prev if lr._prev is not None else cur[r] for r, lr in enumerate(learners)])  # Δθ, Δθ_int
+        fin = np.isfinite(d)
+        ok = fin[:, 0] & fin[:, 1] & np.array(had)[:, None]
+        m *= np.where(ok, c[7], 1.0)[:, None]
+        m += np.where(ok[:, None], d[:, 1:2] * d[:, ::-1], 0.0)  # Δx² and ΔxΔy, x = θ_int, y = θ
+    alpha = _authority(m)
+    # knowledge of the target: grows toward α while the torque is perceptible, decays with T_κ
+    perceptible = 1.0 - np.exp(-((tau_mean / c[0]) ** 2))
+    k = _rows([lr.knowledge for lr in learners]).copy()
+    k += c[1] * perceptible * (alpha - k)
+    k *= c[8]
+    np.clip(k, 0.0, 1.0, out=k)
+    # two-state adaptation (Smith 2006) on the knowledge-weighted error; the greedy gradient of
+    # e² + λx² w.r.t. x: ∂e/∂x = −α (Emken 2007). Without a target nothing is taught (u = 0).
+    u = k * alpha * (sums[:, 4] / np.maximum(sums[:, 5], 1.0))
+    if not all(taught):
+        u = np.where(np.array(taught)[:, None], u, 0.0)
+    # slacking: where the orthosis is felt doing the work, the person's own contribution is
+    # dropped at slack_rate per stride (Reinkensmeyer et al. 2009; the effort term of Emken 2007)
+    keep = 1.0 - c[2] * perceptible
+    x_fast = (c[3] * keep) * _rows([lr.x_fast for lr in learners]) + c[4] * u
+    x_slow = (c[5] * keep) * _rows([lr.x_slow for lr in learners]) + c[6] * u
+    for r, lr in enumerate(learners):
+        lr.x_fast, lr.x_slow, lr.knowledge, lr._m, lr._prev = x_fast[r], x_slow[r], k[r], m[r], cur[r]

@@ -28,7 +28,7 @@ from .normative_gait import BaselineShape, interp_periodic, stride_perturbation
 from .plant import AnklePlant
 from .stride_plan import StrideSource
 
-__all__ = ["SimConfig", "SimNodeConfig", "SensorSample", "Simulation", "teach"]
+__all__ = ["SimConfig", "SimNodeConfig", "SensorSample", "Simulation", "teach", "teaching_error"]
 
 DEG = math.pi / 180.0
 K_TABLE = 200        # phase entries of the stiffness/transition table (+1 for standing)
@@ -348,19 +348,25 @@ def pop_until(events: list[float], t: float) -> tuple[float, ...]:
     return out
 
 
-def teach(learner: MotorLearner, frame: str, target_deg: np.ndarray | None, bins: np.ndarray, u: np.ndarray,
-          angle_rad: np.ndarray, torque: np.ndarray, ref_deg: np.ndarray, dur: float, intended_rad: np.ndarray) -> None:
-    """The person's update at the end of a stride from its m samples (bins, cycle fractions, ankle
-    angle, felt torque, θ_d presented with each command (deg, NaN: none), intended angle): the error
-    they learn from is to the world's target at the true phase, or to what the orthosis presented
-    (``teaching_frame``). Shared by Simulation and BatchSimulation, so both do the same arithmetic."""
+def teaching_error(frame: str, target_deg: np.ndarray | None, u: np.ndarray, angle_rad: np.ndarray,
+                   ref_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """A stride's ankle angle (deg) and the error the person learns from (None: nothing taught): to
+    the world's target at the true phase, or to what the orthosis presented with each command
+    (``teaching_frame``; ``ref_deg`` NaN where it presented none)."""
     th = angle_rad / DEG
-    m = th.size
     err = None
     if frame == "true_phase":
         # the simulation's own target at the true phase: not what the controller presents
-        if target_deg is not None and m:
+        if target_deg is not None and th.size:
             err = interp_periodic(target_deg, u) - th
-    elif m and np.isfinite(ref_deg).any():
+    elif th.size and np.isfinite(ref_deg).any():
         err = ref_deg - th
+    return th, err
+
+
+def teach(learner: MotorLearner, frame: str, target_deg: np.ndarray | None, bins: np.ndarray, u: np.ndarray,
+          angle_rad: np.ndarray, torque: np.ndarray, ref_deg: np.ndarray, dur: float, intended_rad: np.ndarray) -> None:
+    """The person's update at the end of a stride from its m samples (bins, cycle fractions, ankle
+    angle, felt torque, θ_d presented with each command (deg, NaN: none), intended angle)."""
+    th, err = teaching_error(frame, target_deg, u, angle_rad, ref_deg)
     learner.end_stride(bins, err, torque, dur, th, intended_rad * (1.0 / DEG))
