@@ -25,6 +25,8 @@ from .simulation import _NOISE_BLOCK, DEG, K_TABLE, SensorSample, SimConfig, Sim
 
 __all__ = ["BatchSample", "BatchSimulation"]
 
+_NEVER = np.iinfo(np.int64).max
+
 
 @dataclass(frozen=True)
 class BatchSample:
@@ -74,8 +76,8 @@ class BatchSimulation:
         longest = max(s.stride_time_s for s in subjects) * (1 + 10 * max(s.stride_time_cv for s in subjects) + 0.05)
         self._L = int(math.ceil(longest * cfg.sample_rate_hz)) + 4
         self.strides = BatchStrides(self.sims, self._L)
-        self._row0 = self._ar * self._L
-        self._idx = self._row0
+        self._idx = self.strides.stand_idx
+        self._due = 0  # the next sample at which a subject's stride turns over (or one starts walking)
         self._wanted = np.ones(n, dtype=bool)
         self._rows = np.array([s.plant._rows for s in self.sims])  # (n, K+1, 24)
         self._z = np.zeros((n, 4))
@@ -100,6 +102,7 @@ class BatchSimulation:
         for sim, x in zip(self.sims, w):
             sim.set_walking(bool(x))
         self._wanted = w.copy()
+        self._due = 0
 
     def set_target(self, theta_d_rad) -> None:
         """One target for all subjects, or a sequence of per-subject targets (rad over the cycle)."""
@@ -164,24 +167,23 @@ class BatchSimulation:
         k = self.k
         t = k / self._rate
         st = self.strides
-        need = np.nonzero(np.where(st.in_stride, k >= st.end, self._wanted))[0]
-        if need.size:
+        if k >= self._due:
+            need = np.nonzero(np.where(st.in_stride, k >= st.end, self._wanted))[0]
             for j in st.turn_over(k, need, self._wanted).tolist():
                 self._sync_events(j)
+            self._due = int(np.where(st.in_stride, st.end, np.where(self._wanted, k + 1, _NEVER)).min())
         ins = st.in_stride
-        # flat index of each subject's sample in its stride row; standing: the row's first slot,
-        # where what is recorded is overwritten before the next stride reads it
-        self._idx = idx = self._row0 + np.where(ins, k - st.k0, 0)
-        th_int = np.where(ins, st.th.take(idx), st.stand_th)
-        self._entry = np.where(ins, st.entry.take(idx), K_TABLE)
-        phase = np.where(ins, st.phase.take(idx), 0.0)
+        # flat index of each subject's sample in its stride row (standing: the row's standing slot)
+        self._idx = idx = np.where(ins, st.base + k, st.stand_idx)
+        th_int = st.th.take(idx)
+        self._entry = st.entry.take(idx)
+        phase = st.phase.take(idx)
         z = self._z
         theta = th_int + z[:, 0]
         st.rec_th.put(idx, theta)
         st.rec_tau.put(idx, z[:, 2])
-        sw = st.switch
-        heel = np.where(ins, (sw[:, 0] <= t) & (t < sw[:, 1]), True)
-        toe = np.where(ins, (sw[:, 2] <= t) & (t < sw[:, 3]), True)
+        heel = st.heel.take(idx)
+        toe = st.toe.take(idx)
         if self._noise_i >= self._noise.shape[0]:
             self._refill_noise()
         noise = self._noise[self._noise_i]
@@ -189,9 +191,9 @@ class BatchSimulation:
         self._motor = noise[0]
         a = theta + noise[1]
         if self._q:
-            a = np.round(a / self._q) * self._q
+            a = np.rint(a / self._q) * self._q  # np.round's: half to even, as Python's round
         if k == 0:
-            self._vel = np.where(ins, st.dth0, 0.0) + z[:, 1]
+            self._vel = np.where(ins, st.dth0, 0.0) + z[:, 1]  # (dth_int: Simulation's at the first sample)
         else:
             self._vel = self._vel + self._vel_a * ((a - self._q_prev) / self.dt - self._vel)
         self._q_prev = a

@@ -36,14 +36,15 @@ __all__ = ["BatchStrides", "PLAN_SHARE"]
 
 #: plan the waiting subjects' next strides once this share of the batch waits (amortises the
 #: array operations over many subjects, well before the first of them needs its plan)
-PLAN_SHARE = 0.25
+PLAN_SHARE = 0.5
 _NEVER = np.iinfo(np.int64).max
 _OPEN = (math.inf, math.inf)  # a switch that never closes (its contact missed)
 
 
 class BatchStrides:
-    """Per-stride state of N subjects as (N, L) arrays: the current stride (what the per-sample
-    loop reads), its records, and the planned next stride."""
+    """Per-stride state of N subjects as (N, L + 1) arrays: the current stride (what the per-sample
+    loop reads at flat index :attr:`base` + k), its records, and the planned next stride. Column L
+    is a standing subject's: what it reads there is the standing posture, what it writes is unread."""
 
     def __init__(self, sims: Sequence[Simulation], L: int) -> None:
         n = len(sims)
@@ -54,18 +55,22 @@ class BatchStrides:
         self._bins = cfg.learning_bins
         self._frame = cfg.teaching_frame
         # current stride, as the per-sample loop reads it
-        self.th = np.zeros((n, L))                           # intended angle (rad)
-        self.entry = np.full((n, L), K_TABLE, dtype=np.intp)  # stiffness-table entry
-        self.phase = np.zeros((n, L))                        # true phase (rad)
-        self.switch = np.full((n, 4), math.inf)             # heel close/open, toe close/open
+        w = L + 1
+        self.th = np.zeros((n, w))                           # intended angle (rad)
+        self.entry = np.full((n, w), K_TABLE, dtype=np.intp)  # stiffness-table entry
+        self.phase = np.zeros((n, w))                        # true phase (rad)
+        self.heel = np.ones((n, w), dtype=bool)              # foot-switch states
+        self.toe = np.ones((n, w), dtype=bool)
+        self.stand_idx = np.arange(n) * w + L                # a standing subject's flat index
+        self.base = self.stand_idx.copy()                    # flat index of sample k: base + k (in a stride)
         self.dth0 = np.zeros(n)                              # intended slope at a stride's first sample (rad/s)
         self.k0 = np.zeros(n, dtype=np.int64)
         self.end = np.full(n, _NEVER, dtype=np.int64)       # first sample after the current stride
         self.in_stride = np.zeros(n, dtype=bool)
-        self.stand_th = np.array([s._stand_th for s in sims])
-        self.rec_th = np.zeros((n, L))                       # ankle angle of each sample (rad)
-        self.rec_tau = np.zeros((n, L))                      # plant torque of each sample
-        self.rec_ref = np.full((n, L), math.nan)             # θ_d presented with its command (deg, NaN: none)
+        self.th[:, L] = [s._stand_th for s in sims]
+        self.rec_th = np.zeros((n, w))                       # ankle angle of each sample (rad)
+        self.rec_tau = np.zeros((n, w))                      # plant torque of each sample
+        self.rec_ref = np.full((n, w), math.nan)             # θ_d presented with its command (deg, NaN: none)
         self._u = np.zeros((n, L))
         self._lbin = np.zeros((n, L), dtype=np.intp)
         self._t0 = [0.0] * n                                 # the current stride's start (s) and duration
@@ -78,7 +83,7 @@ class BatchStrides:
         self._waiting: list[int] = []                        # drawn, not planned
         self._pf = np.zeros((n, 5, L))                      # planned: baseline angle, u, phase, w0, w1
         self._pint = np.zeros((n, 4, L), dtype=np.intp)     # planned: entry, learning bin, i0, i1
-        self._p_switch = np.full((n, 4), math.inf)
+        self._p_switch = np.zeros((n, 2, L), dtype=bool)    # planned: heel, toe switch states
         self._p_k0 = np.zeros(n, dtype=np.int64)
         self._p_n = np.zeros(n, dtype=np.int64)
         self._timeline: list = [None] * n
@@ -108,7 +113,8 @@ class BatchStrides:
                 self.in_stride[j] = False
                 self.end[j] = _NEVER
                 self._stand_since[j] = end
-                self.stand_th[j] = sim._standing_angle()
+                self.th[j, self.L] = sim._standing_angle()
+                self.base[j] = self.stand_idx[j]
             else:  # standing, and walking is wanted: rest, then a stride from now
                 sim.learner.rest(t - self._stand_since[j])
                 starts.append(j)
@@ -157,14 +163,17 @@ class BatchStrides:
         sim = self.sims[j]
         x = sim.learner.learned_deg
         th = pf[0] + (x[pint[2]] * pf[3] + x[pint[3]] * pf[4])
-        self.th[j] = th * DEG
-        self.entry[j] = pint[0]
+        L = self.L
+        self.th[j, :L] = th * DEG
+        self.entry[j, :L] = pint[0]
         self._lbin[j] = pint[1]
         self._u[j] = pf[1]
-        self.phase[j] = pf[2]
+        self.phase[j, :L] = pf[2]
+        self.heel[j, :L] = self._p_switch[j, 0]
+        self.toe[j, :L] = self._p_switch[j, 1]
         self.rec_ref[j] = math.nan
-        self.switch[j] = self._p_switch[j]
         self.k0[j] = k0
+        self.base[j] = self.stand_idx[j] - L - k0
         self.end[j] = k0 + n
         self.in_stride[j] = True
         d = self._draw[j]
@@ -202,7 +211,8 @@ class BatchStrides:
         n = np.maximum(0, k1 - k0)
         if (n > self.L).any():
             raise RuntimeError(f"a stride of {int(n.max())} samples exceeds the batch buffer ({self.L})")
-        u = ((k0[:, None] + np.arange(self.L)) / rate - t0[:, None]) / dur[:, None]
+        tk = (k0[:, None] + np.arange(self.L)) / rate  # each sample's time, k / rate
+        u = (tk - t0[:, None]) / dur[:, None]
         np.clip(u, 0.0, _BELOW_ONE, out=u)
         base, env, bump = (g[R] for g in self._grids)
         pf = np.empty((R.size, 5, self.L))
@@ -218,9 +228,12 @@ class BatchStrides:
         self._pint[R] = pint
         self._p_k0[R] = k0
         self._p_n[R] = n
-        for j, d, a in zip(rows, draws, t0.tolist()):
+        sw = np.empty((R.size, 4))
+        for r, (j, d, a) in enumerate(zip(rows, draws, t0.tolist())):
             self._timeline[j] = tl = self.sims[j].switches.timeline(a, d.dur, d.toe, d.ev_uniform, d.ev_normal)
-            self._p_switch[j] = (*(tl.heel_closed or _OPEN), *(tl.toe_closed or _OPEN))
+            sw[r] = (*(tl.heel_closed or _OPEN), *(tl.toe_closed or _OPEN))
+        closed = (sw[:, ::2, None] <= tk[:, None]) & (tk[:, None] < sw[:, 1::2, None])  # heel, toe: close <= t < open
+        self._p_switch[R] = closed
         self._planned[R] = True
         waiting = set(rows)
         self._waiting = [j for j in self._waiting if j not in waiting]
