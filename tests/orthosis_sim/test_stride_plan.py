@@ -10,8 +10,14 @@ import pytest
 
 from orthosis_sim.batch import BatchSimulation
 from orthosis_sim.events import FootSwitchModel
-from orthosis_sim.gait_variability import (DRAWS_PER_STRIDE, ShapeProcess, envelope, push_off_bump, stride_angles,
-                                           stride_angles_rows)
+from orthosis_sim.gait_variability import (
+    DRAWS_PER_STRIDE,
+    ShapeProcess,
+    envelope,
+    push_off_bump,
+    stride_angles,
+    stride_angles_rows,
+)
 from orthosis_sim.human import MotorLearner, Subject, learn_strides
 from orthosis_sim.normative_gait import BaselineShape
 from orthosis_sim.population import Population

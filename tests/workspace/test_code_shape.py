@@ -8,9 +8,7 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[2] / "src"
 #: (module path under src/, function name): why, as DESIGN.md says
-EXCEPTIONS = {
-    ("orthosis_sim/orthosis_sim/simulation.py", "__init__"): "mypyc wants a compiled core's state declared there",
-}
+EXCEPTIONS: dict[tuple[str, str], str] = {}
 
 
 def test_every_module_is_at_most_400_lines():

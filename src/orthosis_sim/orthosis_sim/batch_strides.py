@@ -27,8 +27,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from .gait_variability import stride_angles_rows
-from .normative_gait import interp_periodic
 from .human import learn_strides
+from .normative_gait import interp_periodic
 from .simulation import _BELOW_ONE, _TWO_PI, DEG, K_TABLE, Simulation, teaching_error
 from .stride_plan import StrideDraw
 
