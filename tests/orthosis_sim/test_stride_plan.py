@@ -85,6 +85,9 @@ def test_stride_angles_rows_equal_stride_angles_row_by_row():
     rows = stride_angles_rows(u, base, env, bump, shift, knots)
     for r in range(4):
         assert np.array_equal(rows[r], stride_angles(u[r], base[r], env[r], bump[r], float(shift[r]), knots[r]))
+    picked = stride_angles_rows(u[:2], base, env, bump, shift[:2], knots[:2], np.array([3, 1]))  # grids' rows 3, 1
+    for r, g in enumerate((3, 1)):
+        assert np.array_equal(picked[r], stride_angles(u[r], base[g], env[g], bump[g], float(shift[r]), knots[r]))
 
 
 def test_interp_weights_give_learned_at():

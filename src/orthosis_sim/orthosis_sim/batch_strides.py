@@ -214,10 +214,9 @@ class BatchStrides:
         tk = (k0[:, None] + np.arange(self.L)) / rate  # each sample's time, k / rate
         u = (tk - t0[:, None]) / dur[:, None]
         np.clip(u, 0.0, _BELOW_ONE, out=u)
-        base, env, bump = (g[R] for g in self._grids)
         pf = np.empty((R.size, 5, self.L))
-        pf[:, 0] = stride_angles_rows(u, base, env, bump, np.array([d.shift for d in draws]),
-                                      np.stack([d.knots for d in draws]))
+        pf[:, 0] = stride_angles_rows(u, *self._grids, np.array([d.shift for d in draws]),
+                                      np.stack([d.knots for d in draws]), R)
         pint = np.empty((R.size, 4, self.L), dtype=np.intp)
         pint[:, 2], pint[:, 3], pf[:, 3], pf[:, 4] = self.sims[rows[0]].learner.interp_weights(u)
         pf[:, 1] = u

@@ -116,14 +116,15 @@ def stride_angles(u: np.ndarray, base_grid: np.ndarray, env_grid: np.ndarray, bu
 
 
 def stride_angles_rows(u: np.ndarray, base_grids: np.ndarray, env_grids: np.ndarray, bump_grids: np.ndarray,
-                       shift: np.ndarray, knots: np.ndarray) -> np.ndarray:
-    """:func:`stride_angles` of P strides at once (row p: u[p], the grids' row p, shift[p], knots[p]).
+                       shift: np.ndarray, knots: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    """:func:`stride_angles` of P strides at once (stride p: u[p], the grids' row rows[p] (default
+    p), shift[p], knots[p]).
 
-    The same operations element by element (so the same bits per row); the grids are gathered
-    through flat indices, and the knots interpolated row by row with np.interp itself.
+    The same operations element by element (so the same bits per row); the grids are read through
+    flat indices, and the knots interpolated row by row with np.interp itself.
     """
-    p, n = base_grids.shape
-    off = (np.arange(p) * n)[:, None]
+    p, n = u.shape[0], base_grids.shape[-1]
+    off = ((np.arange(p) if rows is None else np.asarray(rows)) * n)[:, None]
     env_f, bump_f, base_f = env_grids.ravel(), bump_grids.ravel(), base_grids.ravel()
     pos = u * n
     i0 = pos.astype(int) % n
