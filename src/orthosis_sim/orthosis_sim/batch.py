@@ -21,7 +21,7 @@ import numpy as np
 
 from .batch_strides import BatchStrides
 from .human import Subject
-from .simulation import _NOISE_BLOCK, DEG, K_TABLE, SensorSample, SimConfig, Simulation, pop_until
+from .simulation import DEG, K_TABLE, NOISE_BLOCK, SensorSample, SimConfig, Simulation, pop_until
 
 __all__ = ["BatchSample", "BatchSimulation"]
 
@@ -130,7 +130,7 @@ class BatchSimulation:
         lim = self.cfg.torque_limit_nm
         tau = np.minimum(np.maximum(tau, -lim), lim)  # as Simulation.step: the motor saturates
         self.sample()
-        if reference_rad is not None:  # (a standing subject's goes to its row's first slot, unread)
+        if reference_rad is not None:  # (a standing subject's goes to its row's standing slot, unread)
             ref = np.asarray(reference_rad, dtype=float) / DEG
             self.strides.rec_ref.put(self._idx, np.where(np.isfinite(ref), ref, math.nan))
         r = self._rows[self._ar, self._entry].reshape(self.n, 4, 6)
@@ -146,10 +146,10 @@ class BatchSimulation:
     def _refill_noise(self) -> None:
         """Simulation._refill_noise for every subject: each subject's own stream, the same
         Ornstein–Uhlenbeck recursion m_k = c n_k + ρ m_{k−1} element by element, over subjects."""
-        z = np.stack([sim._r_noise.standard_normal((_NOISE_BLOCK, 3)) for sim in self.sims], axis=2)  # (B, 3, n)
+        z = np.stack([sim._r_noise.standard_normal((NOISE_BLOCK, 3)) for sim in self.sims], axis=2)  # (B, 3, n)
         c, rho, y = self._ou_in, self._ou_rho, self._motor_last
         m = z[:, 0]
-        for b in range(_NOISE_BLOCK):
+        for b in range(NOISE_BLOCK):
             y = c * m[b] + rho * y
             m[b] = y
         self._motor_last = y

@@ -29,7 +29,7 @@ import numpy as np
 from .gait_variability import stride_angles_rows
 from .human import learn_strides
 from .normative_gait import interp_periodic
-from .simulation import _BELOW_ONE, _TWO_PI, DEG, K_TABLE, Simulation, teaching_error
+from .simulation import BELOW_ONE, DEG, K_TABLE, TWO_PI, Simulation, teaching_error
 from .stride_plan import StrideDraw
 
 __all__ = ["BatchStrides", "PLAN_SHARE"]
@@ -213,14 +213,14 @@ class BatchStrides:
             raise RuntimeError(f"a stride of {int(n.max())} samples exceeds the batch buffer ({self.L})")
         tk = (k0[:, None] + np.arange(self.L)) / rate  # each sample's time, k / rate
         u = (tk - t0[:, None]) / dur[:, None]
-        np.clip(u, 0.0, _BELOW_ONE, out=u)
+        np.clip(u, 0.0, BELOW_ONE, out=u)
         pf = np.empty((R.size, 5, self.L))
         pf[:, 0] = stride_angles_rows(u, *self._grids, np.array([d.shift for d in draws]),
                                       np.stack([d.knots for d in draws]), R)
         pint = np.empty((R.size, 4, self.L), dtype=np.intp)
         pint[:, 2], pint[:, 3], pf[:, 3], pf[:, 4] = self.sims[rows[0]].learner.interp_weights(u)
         pf[:, 1] = u
-        pf[:, 2] = _TWO_PI * u
+        pf[:, 2] = TWO_PI * u
         pint[:, 0] = np.minimum((u * K_TABLE).astype(int), K_TABLE - 1)
         pint[:, 1] = np.minimum((u * self._bins).astype(int), self._bins - 1)
         self._pf[R] = pf

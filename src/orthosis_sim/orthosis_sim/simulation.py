@@ -32,9 +32,9 @@ __all__ = ["SimConfig", "SimNodeConfig", "SensorSample", "Simulation", "teach", 
 
 DEG = math.pi / 180.0
 K_TABLE = 200        # phase entries of the stiffness/transition table (+1 for standing)
-_NOISE_BLOCK = 4096
-_BELOW_ONE = float(np.nextafter(1.0, 0.0))
-_TWO_PI = 2.0 * math.pi
+NOISE_BLOCK = 4096   # sensor-noise samples drawn at once (any size gives the same samples)
+BELOW_ONE = float(np.nextafter(1.0, 0.0))  # the largest cycle fraction u of a stride
+TWO_PI = 2.0 * math.pi
 
 
 @dataclass(slots=True)  # not frozen: built every sample, and a frozen dataclass costs 6x to build
@@ -204,7 +204,7 @@ class Simulation:
 
     # ---- internals ---------------------------------------------------------------------------
     def _refill_noise(self) -> None:
-        z = self._r_noise.standard_normal((_NOISE_BLOCK, 3))
+        z = self._r_noise.standard_normal((NOISE_BLOCK, 3))
         # motor noise: Ornstein–Uhlenbeck at the sample rate, m_k = ρ m_{k−1} + c n_k. A plain
         # loop (0.1 µs a sample) gives bit for bit what scipy.signal.lfilter gives, without
         # importing scipy.signal (about half a second at every start of the node and of a study worker).
@@ -230,14 +230,14 @@ class Simulation:
         n = max(0, k1 - k0)
         st = _Stride(t0, dur, k0, n)
         u = (np.arange(k0, k1) / rate - t0) / dur
-        np.clip(u, 0.0, _BELOW_ONE, out=u)
+        np.clip(u, 0.0, BELOW_ONE, out=u)
         # the mean curve warped at push-off plus the shape process (gait_variability.stride_angles)
         th = stride_angles(u, self._base, self._env, self._bump, shift, d.knots)
         th += self.learner.learned_at(u)
         # deg per cycle; only the first sample's velocity reads it
         slope = np.gradient(th, u) if n >= 2 else interp_periodic(self._dbase, u)
         st.u = u
-        st.phase = (_TWO_PI * u).tolist()
+        st.phase = (TWO_PI * u).tolist()
         st.th = (th * DEG).tolist()
         st.dth = (slope * (DEG / dur)).tolist()
         st.entry = np.minimum((u * K_TABLE).astype(int), K_TABLE - 1).tolist()
