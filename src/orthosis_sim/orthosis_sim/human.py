@@ -26,13 +26,14 @@ No rclpy here; everything is deterministic given the arrays passed in.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .subject import Subject
 
-__all__ = ["Subject", "MotorLearner"]
+__all__ = ["Subject", "MotorLearner", "learn_strides"]
 
 
 @dataclass
@@ -57,7 +58,7 @@ class MotorLearner:
         self.knowledge = np.zeros(self.bins)
         self._m = np.zeros((2, self.bins))
         self._onehot = np.eye(self.bins)
-        self._prev: tuple[np.ndarray, np.ndarray] | None = None  # previous stride's bin means (θ, θ_int)
+        self._prev: np.ndarray | None = None  # previous stride's bin means (θ, θ_int)
 
     @property
     def learned_deg(self) -> np.ndarray:
@@ -67,10 +68,16 @@ class MotorLearner:
     def learned_at(self, u: np.ndarray) -> np.ndarray:
         """x at cycle fractions u, periodic linear interpolation between bin centres."""
         x = self.learned_deg
+        i0, i1, w0, w1 = self.interp_weights(u)
+        return x[i0] * w0 + x[i1] * w1
+
+    def interp_weights(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The bins and weights of :meth:`learned_at` at u: x(u) = x[i0]·w0 + x[i1]·w1. They do not
+        depend on what is learned, so a batch computes them when it plans a stride."""
         pos = (np.asarray(u) % 1.0) * self.bins - 0.5
         i0 = np.floor(pos).astype(int)
         f = pos - i0
-        return x[i0 % self.bins] * (1 - f) + x[(i0 + 1) % self.bins] * f
+        return i0 % self.bins, (i0 + 1) % self.bins, 1 - f, f
 
     def authority(self) -> np.ndarray:
         """α per bin: how much of the person's own stride-to-stride variation shows in the ankle.
@@ -81,10 +88,7 @@ class MotorLearner:
         person's own changes by K_h/(K_h + k_r): α → 0 — the person's effort barely changes the
         outcome (Emken et al. 2007's greedy error-and-effort gradient with the robot in the loop).
         """
-        sxx, sxy = self._m
-        with np.errstate(invalid="ignore", divide="ignore"):
-            a = np.where(sxx > 1e-6, sxy / sxx, 1.0)
-        return np.clip(a, 0.0, 1.0)
+        return _authority(self._m)
 
     def end_stride(
         self,
@@ -102,33 +106,8 @@ class MotorLearner:
         Order (docs/person_model.md): authority α → knowledge κ → two-state update. With no target
         known to the world (error None) nothing is taught; retention still applies.
         """
-        s = self.subject
         sums = self._bin_sums(bin_idx, error_deg, torque_nm, angle_deg, intended_deg)
-        cnt = sums[0]
-        seen = cnt > 0
-        inv = 1.0 / np.maximum(cnt, 1.0)
-        tau_mean = sums[1] * inv
-        th = np.where(seen, sums[2] * inv, np.nan)
-        ti = np.where(seen, sums[3] * inv, np.nan)
-        self._track_response(th, ti)
-        alpha = self.authority()
-        # knowledge of the target: grows toward α while the torque is perceptible, decays with T_κ
-        perceptible = 1.0 - np.exp(-((tau_mean / s.torque_perception_nm) ** 2))
-        k = self.knowledge
-        k += s.knowledge_rate * perceptible * (alpha - k)
-        k *= math.exp(-stride_s / s.knowledge_tau_s)
-        np.clip(k, 0.0, 1.0, out=k)
-        # two-state adaptation (Smith 2006) on the knowledge-weighted error
-        if error_deg is not None:
-            e_bar = sums[4] / np.maximum(sums[5], 1.0)
-            u = k * alpha * e_bar  # greedy gradient of e² + λx² w.r.t. x: ∂e/∂x = −α (Emken 2007)
-        else:
-            u = 0.0
-        # slacking: where the orthosis is felt doing the work, the person's own contribution is
-        # dropped at slack_rate per stride (Reinkensmeyer et al. 2009; the effort term of Emken 2007)
-        keep = 1.0 - s.slack_rate * perceptible
-        self.x_fast = (s.a_fast * keep) * self.x_fast + s.b_fast * u
-        self.x_slow = (s.a_slow * keep) * self.x_slow + s.b_slow * u
+        learn_strides([self], sums[None], [error_deg is not None], [stride_s])
 
     def _bin_sums(self, bin_idx: np.ndarray, error_deg: np.ndarray | None, torque_nm: np.ndarray,
                   angle_deg: np.ndarray, intended_deg: np.ndarray) -> np.ndarray:
@@ -147,19 +126,6 @@ class MotorLearner:
             w[5] = taught
         return w @ self._onehot[bin_idx]
 
-    def _track_response(self, th: np.ndarray, ti: np.ndarray) -> None:
-        """Authority's moments: the closed-loop response of the ankle (bin means θ) to the person's
-        own stride-to-stride change of intent (θ_int), with a memory of field_memory_strides."""
-        lam = math.exp(-1.0 / self.subject.field_memory_strides)
-        if self._prev is not None:
-            dx = ti - self._prev[1]
-            dy = th - self._prev[0]
-            ok = np.isfinite(dx) & np.isfinite(dy)
-            self._m *= np.where(ok, lam, 1.0)
-            self._m[0] += np.where(ok, dx * dx, 0.0)
-            self._m[1] += np.where(ok, dx * dy, 0.0)
-        self._prev = (th, ti)
-
     def rest(self, seconds: float) -> None:
         """Decay during a break (treadmill off): per second, not per stride."""
         if seconds <= 0:
@@ -168,3 +134,62 @@ class MotorLearner:
         self.x_fast *= math.exp(-seconds / s.tau_fast_rest_s)
         self.x_slow *= math.exp(-seconds / s.tau_slow_rest_s)
         self.knowledge *= math.exp(-seconds / s.knowledge_tau_s)
+
+
+def _authority(m: np.ndarray) -> np.ndarray:
+    """α from the moments m[..., 0, :] = ΣΔx², m[..., 1, :] = ΣΔxΔy (MotorLearner.authority)."""
+    sxx, sxy = m[..., 0, :], m[..., 1, :]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a = np.where(sxx > 1e-6, sxy / sxx, 1.0)
+    return np.clip(a, 0.0, 1.0, out=a)
+
+
+def _rows(arrays: list[np.ndarray]) -> np.ndarray:
+    return arrays[0][None] if len(arrays) == 1 else np.stack(arrays)
+
+
+def learn_strides(learners: Sequence[MotorLearner], sums: np.ndarray, taught: Sequence[bool],
+                  stride_s: Sequence[float]) -> None:
+    """MotorLearner.end_stride's update of several learners at once, row r for learners[r], from
+    the stride's bin sums of (1, τ, θ, θ_int, e, taught) (MotorLearner._bin_sums); ``taught[r]``:
+    an error was given. Element by element the operations of one learner, so the same bits.
+
+    Order (docs/person_model.md): authority α → knowledge κ → two-state update.
+    """
+    subj = [lr.subject for lr in learners]
+    c = np.array([(s.torque_perception_nm, s.knowledge_rate, s.slack_rate, s.a_fast, s.b_fast, s.a_slow, s.b_slow,
+                   math.exp(-1.0 / s.field_memory_strides), math.exp(-t / s.knowledge_tau_s))
+                  for s, t in zip(subj, stride_s)]).T[:, :, None]  # (9, rows, 1)
+    cnt = sums[:, 0]
+    means = sums[:, 1:4] * (1.0 / np.maximum(cnt, 1.0))[:, None]  # bin means of τ, θ, θ_int
+    tau_mean = means[:, 0]
+    cur = np.where((cnt > 0)[:, None], means[:, 1:], np.nan)  # θ, θ_int (NaN: bin not seen)
+    # authority's moments: the ankle's response (θ) to the person's own change of intent (θ_int)
+    # between consecutive strides, with a memory of field_memory_strides
+    m = _rows([lr._m for lr in learners]).copy()
+    had = [lr._prev is not None for lr in learners]
+    if any(had):
+        d = cur - _rows([lr._prev if lr._prev is not None else cur[r] for r, lr in enumerate(learners)])  # Δθ, Δθ_int
+        fin = np.isfinite(d)
+        ok = fin[:, 0] & fin[:, 1] & np.array(had)[:, None]
+        m *= np.where(ok, c[7], 1.0)[:, None]
+        m += np.where(ok[:, None], d[:, 1:2] * d[:, ::-1], 0.0)  # Δx² and ΔxΔy, x = θ_int, y = θ
+    alpha = _authority(m)
+    # knowledge of the target: grows toward α while the torque is perceptible, decays with T_κ
+    perceptible = 1.0 - np.exp(-((tau_mean / c[0]) ** 2))
+    k = _rows([lr.knowledge for lr in learners]).copy()
+    k += c[1] * perceptible * (alpha - k)
+    k *= c[8]
+    np.clip(k, 0.0, 1.0, out=k)
+    # two-state adaptation (Smith 2006) on the knowledge-weighted error; the greedy gradient of
+    # e² + λx² w.r.t. x: ∂e/∂x = −α (Emken 2007). Without a target nothing is taught (u = 0).
+    u = k * alpha * (sums[:, 4] / np.maximum(sums[:, 5], 1.0))
+    if not all(taught):
+        u = np.where(np.array(taught)[:, None], u, 0.0)
+    # slacking: where the orthosis is felt doing the work, the person's own contribution is
+    # dropped at slack_rate per stride (Reinkensmeyer et al. 2009; the effort term of Emken 2007)
+    keep = 1.0 - c[2] * perceptible
+    x_fast = (c[3] * keep) * _rows([lr.x_fast for lr in learners]) + c[4] * u
+    x_slow = (c[5] * keep) * _rows([lr.x_slow for lr in learners]) + c[6] * u
+    for r, lr in enumerate(learners):
+        lr.x_fast, lr.x_slow, lr.knowledge, lr._m, lr._prev = x_fast[r], x_slow[r], k[r], m[r], cur[r]
