@@ -29,6 +29,7 @@ from orthosis_sim.batch import BatchSample, BatchSimulation
 from orthosis_sim.stepper import sample_stamp_ns
 from pi2aan_controller.batch_impedance import BatchImpedance, BatchTorque
 from pi2aan_controller.batch_learning import BatchLearning
+from training_session.batch_target import BatchBaseline
 from training_session.timeline import SessionTimeline
 
 from .closed_loop import ClosedLoopConfig, LearningEvent, to_stamp_s
@@ -84,9 +85,7 @@ class BatchClosedLoop:
         self.plan = self.timelines[0].plan
         self.events: list[list[LearningEvent]] = [[] for _ in range(n)]
         self.samples = 0
-        col = self.timelines[0].collector
-        self._window = (col.start, col.end, self.timelines[0].target_due_at)
-        self._collecting = True
+        self.baseline = BatchBaseline(self.timelines, c0.sim.sample_rate_hz)
 
     @property
     def rate(self) -> float:
@@ -123,17 +122,22 @@ class BatchClosedLoop:
     def _step(self, s: BatchSample, k: int, t: float, bout) -> BatchTorque:
         """Everything the graph does between sample k arriving and its commands leaving, for all subjects."""
         assist = bool(bout is not None and bout.assist)
-        collect = self._collecting
+        base = self.baseline
+        collect = base.collecting
         for j, hs in enumerate(s.heel_strikes):
             if hs:
                 for h in hs:
                     h = to_stamp_s(h)
                     self.est.heel_strike(j, h)
                     if collect:
-                        self.timelines[j].add_heel_strike(h)
+                        base.add_heel_strike(j, h)
         ps = self.est.update(t, s.angle_rad)
         if collect:
-            self._collect(t, s.angle_rad)
+            for j, made in base.add_sample(t, s.angle_rad):
+                target = np.radians(made.samples_deg)
+                self.learning.set_target(j, target)
+                self.impedance.set_target(j, target)
+                self.sim.sims[j].set_target(target)  # the world knows θ_d; the person learns it only through guidance
         label = bout.label if bout else None
         for j, out in self.learning.on_sample(ps.phi, ps.stride_index, ps.last_stride_valid, s.angle_rad, label,
                                               assist):
@@ -153,22 +157,3 @@ class BatchClosedLoop:
         if self.on_sample is not None:
             self.on_sample(k, t, s, ps, cmd, bout)
         return cmd
-
-    def _collect(self, t: float, theta: np.ndarray) -> None:
-        """The session manager's baseline collection (SessionTimeline.add_sample) of each subject, called
-        where it does something: in the baseline window, and from the moment the target is due."""
-        start, end, due = self._window
-        if not (start <= t < end or t >= due):
-            return
-        done = True
-        for j, tl in enumerate(self.timelines):
-            if tl.target_done:
-                continue
-            made = tl.add_sample(t, float(theta[j]))
-            if made is not None:
-                target = np.radians(made.samples_deg)
-                self.learning.set_target(j, target)
-                self.impedance.set_target(j, target)
-                self.sim.sims[j].set_target(target)  # the world knows θ_d; the person learns it only through guidance
-            done = done and tl.target_done
-        self._collecting = not done

@@ -69,6 +69,9 @@ class BatchLearning:
         self._buf = np.zeros((n, 256))             # θ_m (deg) of each subject's samples since its loop's last call
         self._len = np.zeros(n, dtype=np.int64)
         self._rows = np.arange(n)
+        self._flat = self._buf.reshape(-1)
+        self._base = self._rows * self._buf.shape[1]
+        self._hi = 0                               # at least the largest of _len
         if self.fast:
             for lp in self.loops:
                 lp.normalised = ArrayStrideErrors(lp.normalised.N, lp.normalised.deadband_deg)
@@ -108,16 +111,25 @@ class BatchLearning:
             if o:
                 out.append((j, o))
         if self.fast:
-            self._keep(np.degrees(theta_m), active & ~call)
+            if assist:
+                self._keep(np.degrees(theta_m), active & ~call)
+            elif self._hi:  # no subject is active outside an assisting bout: nothing is kept
+                self._len[:] = 0
+                self._hi = 0
         return out
 
     def _keep(self, theta_deg: np.ndarray, kept: np.ndarray) -> None:
         """Record this sample's θ_m for the subjects whose stride goes on; the others (their loop took
-        this sample itself, or they are not in a stride) need none of the samples so far."""
-        ln = np.where(kept, self._len, 0)
-        if kept.any():
-            if int(ln.max()) >= self._buf.shape[1]:
+        this sample itself, or they are not in a stride) need none of the samples so far: their
+        length is 0, and what is written at their index 0 is never read before it is written again."""
+        ln = self._len * kept
+        if self._hi >= self._buf.shape[1]:  # _hi: a bound on ln, tightened only when it reaches the end
+            self._hi = int(ln.max())
+            if self._hi >= self._buf.shape[1]:
                 self._buf = np.concatenate([self._buf, np.zeros_like(self._buf)], axis=1)
-            self._buf[self._rows, ln] = np.where(kept, theta_deg, self._buf[self._rows, ln])
-            ln = ln + kept
+                self._flat = self._buf.reshape(-1)
+                self._base = self._rows * self._buf.shape[1]
+        self._flat[self._base + ln] = theta_deg
+        ln += kept
+        self._hi += 1
         self._len = ln
