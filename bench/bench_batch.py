@@ -30,12 +30,14 @@ GOAL = 20.0  # issue 29: the batch loop at least 20x the per-subject loop's thro
 
 
 def configs(n: int, seed: int = 1):
-    """The study's subjects 0..n-1 of the short profile (study.job_config's seeds)."""
+    """The study's subjects 0..n-1 of the short profile (study.job_config's seeds): the files read
+    once, the other subjects derived from subject 0 (batch_study.subject_config)."""
+    from insilico_study.batch_study import subject_config
     from insilico_study.closed_loop import load_closed_loop_config
 
-    cfgs = [load_closed_loop_config(ROOT / "config", "short", seed + i,
-                                    overrides={"orthosis_sim": {"subject_index": i, "population_seed": seed}})
-            for i in range(n)]
+    c0 = load_closed_loop_config(ROOT / "config", "short", seed,
+                                 overrides={"orthosis_sim": {"subject_index": 0, "population_seed": seed}})
+    cfgs = [c0] + [subject_config(c0, seed, i, seed + i) for i in range(1, n)]
     return cfgs, [seed * 1000 + i for i in range(n)]
 
 

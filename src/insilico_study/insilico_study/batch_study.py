@@ -15,11 +15,12 @@ makes the study incomplete, as a failing subject does. Not here: ``--resume`` (r
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,13 +28,14 @@ from typing import Any
 import numpy as np
 
 from .batch_loop import BatchClosedLoop
+from .closed_loop import ClosedLoopConfig, node_overrides
 from .engine import Engine
 from .progress import StudyProgress
 from .stride_record import StrideRecorder
 from .study import StudyIncomplete, StudyRun, SubjectJob, job_config
 from .subject_bag import PROGRESS_EVERY_S
 
-__all__ = ["BatchJob", "run_batch", "run_batches", "MAX_BATCH", "batch_size_for"]
+__all__ = ["BatchJob", "run_batch", "run_batches", "MAX_BATCH", "batch_size_for", "job_configs", "subject_config"]
 
 #: subjects per batch at most: about 1.5 MiB each (bench/bench_batch.py), and most of the speed-up
 MAX_BATCH = 250
@@ -44,6 +46,33 @@ class BatchJob:
     """Subjects of one study run together (same learner, profile, configuration; their own seeds)."""
 
     jobs: tuple[SubjectJob, ...]
+
+
+def subject_config(base: ClosedLoopConfig, population_seed: int, subject_index: int,
+                   learner_seed: int) -> ClosedLoopConfig:
+    """``base`` for subject ``subject_index`` of the population of ``population_seed``, with the
+    learner's seed ``learner_seed``: what load_closed_loop_config gives for that subject with the
+    same files and overrides (the only values it takes from the subject), without reading the files
+    again (a few YAML files per subject were most of a large batch's set-up)."""
+    sim = base.sim.replace(subject_index=subject_index, population_seed=population_seed)
+    return dataclasses.replace(base, sim=sim, learner=base.learner.replace(seed=learner_seed))
+
+
+def job_configs(jobs: Sequence[SubjectJob]) -> list[ClosedLoopConfig]:
+    """job_config of each job; the parameter files are read once for the jobs that differ only in
+    the subject and the seed (a batch's), the others' configurations derived by subject_config."""
+    read: dict[str, ClosedLoopConfig] = {}
+    out = []
+    for job in jobs:
+        key = json.dumps([job.config_dir, job.profile, job.learner, job.overrides], sort_keys=True, default=str)
+        base = read.get(key)
+        if base is None or "seed" in node_overrides(job.overrides).get("pi2aan_learner", {}):
+            cfg = job_config(job)  # the first of its kind (or a learner seed the overrides set: as read)
+            read.setdefault(key, cfg)
+        else:
+            cfg = subject_config(base, job.seed, job.subject_index, job.seed + job.subject_index)
+        out.append(cfg)
+    return out
 
 
 def record_path(job: SubjectJob) -> Path:
@@ -57,7 +86,7 @@ def run_batch(batch: BatchJob, report: Callable[[float], None] | None = None) ->
     from session_analysis.stride_record import analyse_record
 
     jobs = batch.jobs
-    cfgs = [job_config(j) for j in jobs]
+    cfgs = job_configs(jobs)
     loop = BatchClosedLoop(cfgs, [j.seed * 1000 + j.subject_index for j in jobs])
     rec = StrideRecorder(loop)
     n = len(jobs)
