@@ -33,3 +33,16 @@ def test_array_stride_errors_worked_value():
     a = ArrayStrideErrors(2, None)
     a.extend(np.array([0.0, 4.0]))
     np.testing.assert_array_equal(a.finish(Target.from_samples(np.ones(8))), [1.0, 3.0])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.lists(finite, min_size=4, max_size=4), min_size=1, max_size=6),
+       st.lists(st.floats(-20.0, 20.0, allow_nan=False), min_size=6, max_size=6))
+def test_batch_target_at_equals_target_at(rows, phis):
+    """θ_d of every subject's row at its φ, bit for bit, also where φ % 2π rounds up to 2π."""
+    from pi2aan_controller.batch_impedance import target_at
+
+    samples = np.array(rows)
+    phi = np.array((phis + [-1e-18])[-len(rows):] if len(rows) > 1 else [-1e-18])
+    want = [Target.from_samples(r).target_at(float(p)) for r, p in zip(samples, phi)]
+    np.testing.assert_array_equal(target_at(samples, phi), want)

@@ -6,9 +6,10 @@ switches (:class:`orthosis_sim.batch.BatchSimulation`), the phase estimator
 (:class:`gait_phase.batch_estimator.BatchPhaseEstimator`), the learner's stride record
 (:class:`pi2aan_controller.batch_learning.BatchLearning`) and the impedance field
 (:class:`pi2aan_controller.batch_impedance.BatchImpedance`) as one numpy operation per quantity over
-the subjects; new strides, heel strikes being judged, learner updates and mode decisions, the
-person's learning and the baseline's target by each subject's own objects, for the subjects whose
-stride or event it is. Subject j of a batch gives what ``ClosedLoop(cfgs[j], seeds[j])`` gives, bit
+the subjects, and the baseline collection as one array row per sample
+(:class:`training_session.batch_target.BatchBaseline`); new strides, heel strikes being judged,
+learner updates and mode decisions, the person's learning and the baseline's target by each
+subject's own objects, for the subjects whose stride or event it is. Subject j of a batch gives what ``ClosedLoop(cfgs[j], seeds[j])`` gives, bit
 for bit where numpy's transcendental functions agree with libm's (tests/insilico_study/
 test_batch_loop.py compares every recorded quantity).
 
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from itertools import compress
 
 import numpy as np
 
@@ -124,13 +126,13 @@ class BatchClosedLoop:
         assist = bool(bout is not None and bout.assist)
         base = self.baseline
         collect = base.collecting
-        for j, hs in enumerate(s.heel_strikes):
-            if hs:
-                for h in hs:
-                    h = to_stamp_s(h)
-                    self.est.heel_strike(j, h)
-                    if collect:
-                        base.add_heel_strike(j, h)
+        strikes = s.heel_strikes
+        for j in compress(range(self.n), strikes):  # the subjects with heel strikes (a few per sample)
+            for h in strikes[j]:
+                h = to_stamp_s(h)
+                self.est.heel_strike(j, h)
+                if collect:
+                    base.add_heel_strike(j, h)
         ps = self.est.update(t, s.angle_rad)
         if collect:
             for j, made in base.add_sample(t, s.angle_rad):

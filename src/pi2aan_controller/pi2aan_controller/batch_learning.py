@@ -90,12 +90,14 @@ class BatchLearning:
         if bout != self._label:
             self._label = bout
             self.bout_seen[:] = False
-        active = self.has_target if assist else np.zeros(self.n, dtype=bool)
-        if self.fast:
+        active = self.has_target
+        if not assist:  # no subject is active: only the loops still in a bout hear of it (and leave it)
+            call = self.in_bout
+        elif self.fast:
             call = np.where(active, ~self.bout_seen | (stride != self.stride), self.in_bout)
         else:
             call = active | self.in_bout
-        todo = np.nonzero(call)[0].tolist()
+        todo = np.flatnonzero(call).tolist()
         out: list[tuple[int, LoopOutput]] = []
         if self.fast and todo:
             for j in todo:  # the stride's samples since the loop's last call, in order
