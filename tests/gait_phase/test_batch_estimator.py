@@ -32,9 +32,10 @@ def walks(n: int):
     return t, theta, hs
 
 
-@pytest.mark.parametrize("source", ["hybrid", "heel_strike", "oscillator"])
-def test_batch_equals_per_subject_estimators(source):
-    cfg = PhaseEstimatorConfig(phase_source=source)
+@pytest.mark.parametrize("source, f0", [("hybrid", 0.9), ("heel_strike", 0.9), ("oscillator", 1.8)])
+def test_batch_equals_per_subject_estimators(source, f0):
+    """Started at 0.9 Hz (the gait's) or at twice it, so that the oscillators restart at a lock."""
+    cfg = PhaseEstimatorConfig(phase_source=source, initial_frequency_hz=f0)
     t, theta, hs = walks(3)
     n = theta.shape[0]
     own = [PhaseEstimator(cfg) for _ in range(n)]
@@ -60,6 +61,7 @@ def test_batch_equals_per_subject_estimators(source):
         assert np.array_equal(np.signbit(a.astype(float)), np.signbit(r.astype(float))), f
     assert max(e.seg.index for e in own) > 30  # it walked
     assert any(e.counters.heel_strikes > e.counters.accepted for e in own)  # and some strikes were judged out
+    assert any(e.counters.lock_resets for e in own)  # and the oscillators restarted at a harmonic lock
 
 
 def test_row_sum_adds_rows_in_order():

@@ -101,7 +101,7 @@ class BatchPhaseEstimator:
                               np.array([s.new_stride for s in samples]), self.last_valid.copy(),
                               self.converged.copy())
         if self.has_events.any():
-            for j in np.flatnonzero(self.has_events).tolist():
+            for j in self.has_events.nonzero()[0].tolist():
                 self._judge(j, t)
             self._all_known = bool((self.interval > 0.0).all())
         self._osc_step(theta)
@@ -182,7 +182,7 @@ class BatchPhaseEstimator:
         self.osc_prev = osc_big_phi
         new = np.floor(big_phi / TWO_PI) > self.turns
         if new.any():
-            for j in np.flatnonzero(new).tolist():  # a new stride: judged by the subject's own segmenter
+            for j in new.nonzero()[0].tolist():  # a new stride: judged by the subject's own segmenter
                 seg = self.est[j].seg
                 seg.update(t, float(big_phi[j]), bool(self.converged[j]))
                 self.turns[j] = seg._turns

@@ -9,9 +9,9 @@ switches (:class:`orthosis_sim.batch.BatchSimulation`), the phase estimator
 the subjects, and the baseline collection as one array row per sample
 (:class:`training_session.batch_target.BatchBaseline`); new strides, heel strikes being judged,
 learner updates and mode decisions, the person's learning and the baseline's target by each
-subject's own objects, for the subjects whose stride or event it is. Subject j of a batch gives what ``ClosedLoop(cfgs[j], seeds[j])`` gives, bit
-for bit where numpy's transcendental functions agree with libm's (tests/insilico_study/
-test_batch_loop.py compares every recorded quantity).
+subject's own objects, for the subjects whose stride or event it is. Subject j of a batch gives
+what ``ClosedLoop(cfgs[j], seeds[j])`` gives, bit for bit where numpy's transcendental functions
+agree with libm's (tests/insilico_study/test_batch_loop.py compares every recorded quantity).
 
 The subjects share the plan (one profile and session configuration) and the configurations of the
 simulator (but for which subject it draws), the estimator and the impedance field; each has its own

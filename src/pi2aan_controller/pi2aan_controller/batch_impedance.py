@@ -144,7 +144,7 @@ class BatchImpedance:
         np.copyto(tau, 0.0, where=other)
         np.copyto(g, 0.0, where=other)
         other &= has
-        for j in np.flatnonzero(other).tolist():  # no policy for this stride: the loop's own fallback
+        for j in other.nonzero()[0].tolist():  # no policy for this stride: the loop's own fallback
             lp = self.loops[j]
             lp.assisting = assist
             c = lp.torque(float(phi[j]), int(stride[j]), float(theta_m[j]), assist)

@@ -97,7 +97,7 @@ class BatchLearning:
             call = np.where(active, ~self.bout_seen | (stride != self.stride), self.in_bout)
         else:
             call = active | self.in_bout
-        todo = np.flatnonzero(call).tolist()
+        todo = call.nonzero()[0].tolist()
         out: list[tuple[int, LoopOutput]] = []
         if self.fast and todo:
             for j in todo:  # the stride's samples since the loop's last call, in order
