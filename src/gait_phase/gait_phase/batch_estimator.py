@@ -85,7 +85,7 @@ class BatchPhaseEstimator:
         """One sample of every subject's ankle angle (rad) at time t (s)."""
         if not math.isfinite(t):
             raise ValueError(f"update: t = {t!r}: expected a finite time in s")
-        if not np.isfinite(theta).all():
+        if np.count_nonzero(np.isfinite(theta)) != theta.size:  # count_nonzero: cheaper than .all()
             j = int(np.nonzero(~np.isfinite(theta))[0][0])
             raise ValueError(f"update: theta_rad of subject {j} = {theta[j]!r}: expected a finite angle in rad")
         if t <= self._t:
@@ -100,10 +100,10 @@ class BatchPhaseEstimator:
             return BatchPhase(np.array([s.phi for s in samples]), self.omega.copy(), self.index.copy(),
                               np.array([s.new_stride for s in samples]), self.last_valid.copy(),
                               self.converged.copy())
-        if self.has_events.any():
+        if np.count_nonzero(self.has_events):
             for j in self.has_events.nonzero()[0].tolist():
                 self._judge(j, t)
-            self._all_known = bool((self.interval > 0.0).all())
+            self._all_known = np.count_nonzero(self.interval > 0.0) == self.n
         self._osc_step(theta)
         self._comp_step()
         return self._finish(t, theta)
@@ -149,7 +149,7 @@ class BatchPhaseEstimator:
         of that zero and adds it to its offset: the offset keeps its bits (it is never -0.0: it starts
         at +0.0 or a whole turn and only sums), and the pending zero stays zero."""
         p = self.pending
-        if not p.any():
+        if not np.count_nonzero(p):
             return
         m = self.est[0].comp.max_step
         share = p * self.est[0].comp.fraction
@@ -173,7 +173,7 @@ class BatchPhaseEstimator:
         big_phi = osc_big_phi
         amplitude_ok = self.amplitude >= c.amplitude_floor_rad
         self.shape_learned &= amplitude_ok
-        if self._timed and (self._all_known or (self.interval > 0.0).any()):
+        if self._timed and (self._all_known or np.count_nonzero(self.interval > 0.0)):
             big_phi = self._timed_finish(t, theta, osc_big_phi, period, amplitude_ok)
         else:
             self._conv_sample(t, period, amplitude_ok)
@@ -181,7 +181,7 @@ class BatchPhaseEstimator:
         self.big_phi = big_phi
         self.osc_prev = osc_big_phi
         new = np.floor(big_phi / TWO_PI) > self.turns
-        if new.any():
+        if np.count_nonzero(new):
             for j in new.nonzero()[0].tolist():  # a new stride: judged by the subject's own segmenter
                 seg = self.est[j].seg
                 seg.update(t, float(big_phi[j]), bool(self.converged[j]))
@@ -224,7 +224,7 @@ class BatchPhaseEstimator:
         early += self.hs_turn
         early *= TWO_PI
         on_time = frac < _BELOW_ONE
-        if on_time.all():  # the next heel strike is not late for anyone: the rest is not needed
+        if np.count_nonzero(on_time) == self.n:  # the next heel strike is not late for anyone: the rest is not needed
             return early
         if not self._hybrid:
             return np.where(on_time, early, TWO_PI * (self.hs_turn + _BELOW_ONE))

@@ -138,7 +138,7 @@ class BatchImpedance:
         else:
             ref = np.where(has, theta_d, math.nan)
         source = mine.astype(np.int8)
-        if mine.all():
+        if np.count_nonzero(mine) == n:  # count_nonzero: cheaper than .all()
             return BatchTorque(tau, g, theta_d, source, ref)
         other = ~mine
         np.copyto(tau, 0.0, where=other)
@@ -174,7 +174,7 @@ class BatchImpedance:
         d *= -0.5 * float(cfg.mu)
         psi = np.exp(d, out=d)
         total = row_sum(psi)
-        if not (total > 0.0).all():
+        if np.count_nonzero(total > 0.0) != self.n:
             j = int(np.nonzero(~(total > 0.0))[0][0])
             raise ValueError(f"landscape: all {len(self.centers)} kernels vanish at phi = {phi[j]!r} "
                              f"(mu = {cfg.mu!r}): expected a kernel width mu that covers the cycle with P kernels")

@@ -83,7 +83,7 @@ class BatchLearning:
     def on_sample(self, phi: np.ndarray, stride: np.ndarray, valid: np.ndarray, theta_m: np.ndarray,
                   bout: str | None, assist: bool) -> list[tuple[int, LoopOutput]]:
         """LearningLoop.on_sample for every subject; returns (j, output) where the output says something."""
-        if not (np.isfinite(phi).all() and np.isfinite(theta_m).all()):
+        if np.count_nonzero(np.isfinite(phi)) + np.count_nonzero(np.isfinite(theta_m)) != 2 * self.n:
             j = int(np.nonzero(~(np.isfinite(phi) & np.isfinite(theta_m)))[0][0])
             raise ValueError(f"sample of subject {j}: expected finite phase and angle, got phi={phi[j]}, "
                              f"theta_m={theta_m[j]}")
