@@ -6,11 +6,12 @@ switches (:class:`orthosis_sim.batch.BatchSimulation`), the phase estimator
 (:class:`gait_phase.batch_estimator.BatchPhaseEstimator`), the learner's stride record
 (:class:`pi2aan_controller.batch_learning.BatchLearning`) and the impedance field
 (:class:`pi2aan_controller.batch_impedance.BatchImpedance`) as one numpy operation per quantity over
-the subjects; new strides, heel strikes being judged, learner updates and mode decisions, the
-person's learning and the baseline's target by each subject's own objects, for the subjects whose
-stride or event it is. Subject j of a batch gives what ``ClosedLoop(cfgs[j], seeds[j])`` gives, bit
-for bit where numpy's transcendental functions agree with libm's (tests/insilico_study/
-test_batch_loop.py compares every recorded quantity).
+the subjects, and the baseline collection as one array row per sample
+(:class:`training_session.batch_target.BatchBaseline`); new strides, heel strikes being judged,
+learner updates and mode decisions, the person's learning and the baseline's target by each
+subject's own objects, for the subjects whose stride or event it is. Subject j of a batch gives
+what ``ClosedLoop(cfgs[j], seeds[j])`` gives, bit for bit where numpy's transcendental functions
+agree with libm's (tests/insilico_study/test_batch_loop.py compares every recorded quantity).
 
 The subjects share the plan (one profile and session configuration) and the configurations of the
 simulator (but for which subject it draws), the estimator and the impedance field; each has its own
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from itertools import compress
 
 import numpy as np
 
@@ -29,6 +31,7 @@ from orthosis_sim.batch import BatchSample, BatchSimulation
 from orthosis_sim.stepper import sample_stamp_ns
 from pi2aan_controller.batch_impedance import BatchImpedance, BatchTorque
 from pi2aan_controller.batch_learning import BatchLearning
+from training_session.batch_target import BatchBaseline
 from training_session.timeline import SessionTimeline
 
 from .closed_loop import ClosedLoopConfig, LearningEvent, to_stamp_s
@@ -84,9 +87,7 @@ class BatchClosedLoop:
         self.plan = self.timelines[0].plan
         self.events: list[list[LearningEvent]] = [[] for _ in range(n)]
         self.samples = 0
-        col = self.timelines[0].collector
-        self._window = (col.start, col.end, self.timelines[0].target_due_at)
-        self._collecting = True
+        self.baseline = BatchBaseline(self.timelines, c0.sim.sample_rate_hz)
 
     @property
     def rate(self) -> float:
@@ -123,17 +124,22 @@ class BatchClosedLoop:
     def _step(self, s: BatchSample, k: int, t: float, bout) -> BatchTorque:
         """Everything the graph does between sample k arriving and its commands leaving, for all subjects."""
         assist = bool(bout is not None and bout.assist)
-        collect = self._collecting
-        for j, hs in enumerate(s.heel_strikes):
-            if hs:
-                for h in hs:
-                    h = to_stamp_s(h)
-                    self.est.heel_strike(j, h)
-                    if collect:
-                        self.timelines[j].add_heel_strike(h)
+        base = self.baseline
+        collect = base.collecting
+        strikes = s.heel_strikes
+        for j in compress(range(self.n), strikes):  # the subjects with heel strikes (a few per sample)
+            for h in strikes[j]:
+                h = to_stamp_s(h)
+                self.est.heel_strike(j, h)
+                if collect:
+                    base.add_heel_strike(j, h)
         ps = self.est.update(t, s.angle_rad)
         if collect:
-            self._collect(t, s.angle_rad)
+            for j, made in base.add_sample(t, s.angle_rad):
+                target = np.radians(made.samples_deg)
+                self.learning.set_target(j, target)
+                self.impedance.set_target(j, target)
+                self.sim.sims[j].set_target(target)  # the world knows θ_d; the person learns it only through guidance
         label = bout.label if bout else None
         for j, out in self.learning.on_sample(ps.phi, ps.stride_index, ps.last_stride_valid, s.angle_rad, label,
                                               assist):
@@ -153,22 +159,3 @@ class BatchClosedLoop:
         if self.on_sample is not None:
             self.on_sample(k, t, s, ps, cmd, bout)
         return cmd
-
-    def _collect(self, t: float, theta: np.ndarray) -> None:
-        """The session manager's baseline collection (SessionTimeline.add_sample) of each subject, called
-        where it does something: in the baseline window, and from the moment the target is due."""
-        start, end, due = self._window
-        if not (start <= t < end or t >= due):
-            return
-        done = True
-        for j, tl in enumerate(self.timelines):
-            if tl.target_done:
-                continue
-            made = tl.add_sample(t, float(theta[j]))
-            if made is not None:
-                target = np.radians(made.samples_deg)
-                self.learning.set_target(j, target)
-                self.impedance.set_target(j, target)
-                self.sim.sims[j].set_target(target)  # the world knows θ_d; the person learns it only through guidance
-            done = done and tl.target_done
-        self._collecting = not done

@@ -22,11 +22,12 @@ as a failing subject does. Not here: bags from batches (``--record full`` runs t
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from .batch_loop import BatchClosedLoop
-from .closed_loop import subject_seed
+from .closed_loop import ClosedLoopConfig, node_overrides, subject_seed
 from .engine import Engine
 from .progress import StudyProgress
 from .stride_record import StrideRecorder
@@ -43,7 +44,7 @@ from .subject_bag import PROGRESS_EVERY_S
 from .subject_result import record_path, result_path, strides_record
 
 __all__ = ["BatchJob", "run_batch", "run_batches", "run_study_strides", "MAX_BATCH", "SUBJECT_BYTES",
-           "batch_size_for", "record_path"]
+           "batch_size_for", "record_path", "job_configs", "subject_config"]
 
 #: subjects per batch at most: most of the speed-up is reached well below it (bench/bench_batch.py)
 MAX_BATCH = 250
@@ -60,11 +61,38 @@ class BatchJob:
     jobs: tuple[SubjectJob, ...]
 
 
+def subject_config(base: ClosedLoopConfig, population_seed: int, subject_index: int,
+                   learner_seed: int) -> ClosedLoopConfig:
+    """``base`` for subject ``subject_index`` of the population of ``population_seed``, with the
+    learner's seed ``learner_seed``: what load_closed_loop_config gives for that subject with the
+    same files and overrides (the only values it takes from the subject), without reading the files
+    again (a few YAML files per subject were most of a large batch's set-up)."""
+    sim = base.sim.replace(subject_index=subject_index, population_seed=population_seed)
+    return dataclasses.replace(base, sim=sim, learner=base.learner.replace(seed=learner_seed))
+
+
+def job_configs(jobs: Sequence[SubjectJob]) -> list[ClosedLoopConfig]:
+    """job_config of each job; the parameter files are read once for the jobs that differ only in
+    the subject and the seed (a batch's), the others' configurations derived by subject_config."""
+    read: dict[str, ClosedLoopConfig] = {}
+    out = []
+    for job in jobs:
+        key = json.dumps([job.config_dir, job.profile, job.learner, job.overrides], sort_keys=True, default=str)
+        base = read.get(key)
+        if base is None or "seed" in node_overrides(job.overrides).get("pi2aan_learner", {}):
+            cfg = job_config(job)  # the first of its kind (or a learner seed the overrides set: as read)
+            read.setdefault(key, cfg)
+        else:
+            cfg = subject_config(base, job.seed, job.subject_index, job.seed + job.subject_index)
+        out.append(cfg)
+    return out
+
+
 def run_batch(batch: BatchJob, report: Callable[[float], None] | None = None) -> dict[str, dict[str, Any]]:
     """The task: the batch through the protocol, each subject's stride record and result written,
     each subject's stats as record_subject returns them (the result analysed from the record)."""
     jobs = batch.jobs
-    loop = BatchClosedLoop([job_config(j) for j in jobs], [subject_seed(j.seed, j.subject_index) for j in jobs])
+    loop = BatchClosedLoop(job_configs(jobs), [subject_seed(j.seed, j.subject_index) for j in jobs])
     rec = StrideRecorder(loop)
     n = len(jobs)
     n_T, tau_T, g2_T = np.zeros(n, dtype=np.int64), np.zeros(n), np.zeros(n)
