@@ -293,3 +293,20 @@ def test_other_sample_and_physics_rates_give_the_same_gait(rate, physics):
     j = mean_j(rate, physics)
     assert 2.5 <= j <= 3.4
     assert abs(j - mean_j(100.0, 1000.0)) <= 0.1
+
+
+def test_plant_zoh_of_the_whole_table_equals_one_expm_per_entry():
+    """The stacked exponential of the plant's set-up gives, entry by entry, the same bits as one
+    scipy expm per matrix (what the table was built from before)."""
+    from scipy.linalg import expm
+
+    from orthosis_sim.plant import _continuous, _zoh
+
+    h = 1e-3
+    mats = [_continuous(k, 0.05 + 0.01 * k, 0.013, 2 * math.pi * 15, 0.7) for k in np.linspace(5.0, 80.0, 9)]
+    for (a, bm), (ph, ga) in zip(mats, _zoh(mats, h)):
+        m = np.zeros((6, 6))
+        m[:4, :4] = a
+        m[:4, 4:] = bm
+        e = expm(m * h)
+        assert np.array_equal(ph, e[:4, :4]) and np.array_equal(ga, e[:4, 4:])

@@ -39,14 +39,18 @@ def _continuous(k: float, b: float, inertia: float, w_t: float, z_t: float) -> t
     return a, bm
 
 
-def _zoh(a: np.ndarray, bm: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+def _zoh(mats: list[tuple[np.ndarray, np.ndarray]], h: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Zero-order-hold (Φ_h, Γ_h) of each (A, B): the exponential of [[A, B], [0, 0]]·h, all in one
+    stacked expm (the same bits as one call per matrix, checked in tests/orthosis_sim/test_sim_core.py;
+    one call per table entry was most of the set-up of a batch of subjects)."""
     from scipy.linalg import expm  # imported here: keeps `--help` and start-up light
 
-    m = np.zeros((6, 6))
-    m[:4, :4] = a
-    m[:4, 4:] = bm
+    m = np.zeros((len(mats), 6, 6))
+    for i, (a, bm) in enumerate(mats):
+        m[i, :4, :4] = a
+        m[i, :4, 4:] = bm
     e = expm(m * h)
-    return e[:4, :4], e[:4, 4:]
+    return [(e[i, :4, :4], e[i, :4, 4:]) for i in range(len(mats))]
 
 
 class AnklePlant:
@@ -79,9 +83,8 @@ class AnklePlant:
         self.phi_sub: list[np.ndarray] = []
         self.gam_sub: list[np.ndarray] = []
         rows = []
-        for k, b in zip(self.k, self.b):
-            a, bm = _continuous(k, b, inertia_kgm2, self.w_t, self.z_t)
-            ph, ga = _zoh(a, bm, self.h)
+        mats = [_continuous(k, b, inertia_kgm2, self.w_t, self.z_t) for k, b in zip(self.k, self.b)]
+        for ph, ga in _zoh(mats, self.h):
             self.phi_sub.append(ph)
             self.gam_sub.append(ga)
             # compose the n fixed steps of one sample: z ← Φ^n z + (Σ Φ^i) Γ u
