@@ -51,6 +51,8 @@ FILES=(
 )
 
 "$root/scripts/setup_venv.sh" >/dev/null
+# as ./run_tests.sh: without chromium the browser test skips, and a repetition would not be the suite's
+"$root/scripts/setup_browser.sh" || true
 cd "$root"
 py="$root/.venv/bin/python"
 [ -n "$out" ] || out="$(mktemp -d /tmp/stress-process-tests.XXXXXX)"
